@@ -1,0 +1,1 @@
+"""The ``flexrbo`` command line: thin wrappers over the library and the ROS nodes."""
