@@ -1,0 +1,93 @@
+"""Batched dynamics of the manipulator: build the FE system for N samples and compute
+the tip vibration measure delta (D8) with the linear (exact modal) or nonlinear (Eq. 9)
+model. One call handles many designs and many uncertain-input samples at once: row n of
+``designs`` goes with row n of ``u``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import manoeuvre as mv
+from .fem import Matrices, assemble
+from .linear_response import LinearResponse
+from .modal import Modes, modal_damping_ratios, modes
+from .parameters import ManipulatorParameters, ParameterError
+from .uncertainty import Properties, UncertaintyModel
+
+FIDELITIES = ("linear", "nonlinear")
+
+
+@dataclass(frozen=True)
+class System:
+    """Matrices and properties of N samples, plus the torque scale of the manoeuvre."""
+
+    matrices: Matrices
+    properties: Properties
+    params: ManipulatorParameters
+
+    @property
+    def torque_scale(self) -> np.ndarray:
+        """(N,) nominal rigid inertia [kg m^2] (cycloidal, bang-bang) or 1 (sampled torque)."""
+        if mv.uses_inertia_scale(self.params.manoeuvre):
+            return self.properties.nominal_inertia
+        return np.ones(self.matrices.n_samples)
+
+
+def build_system(designs, params: ManipulatorParameters, u=None, uncertainty: str = "lumped") -> System:
+    """FE system for designs (N, 3) and standard-normal inputs u (N, dim) (None: mean)."""
+    model = UncertaintyModel(params, uncertainty)
+    props = model.properties(designs, u)
+    mat = assemble(props.rho_a, props.ei, props.hub_inertia, props.tip_mass, props.mesh)
+    return System(mat, props, params)
+
+
+def linear_response(system: System, md: Modes | None = None) -> LinearResponse:
+    """The exact modal response of the linearised model to the manoeuvre."""
+    md = md or modes(system.matrices, "free")
+    zeta = modal_damping_ratios(md.omega, system.params.damping)
+    return LinearResponse(md, zeta, mv.segments(system.params.manoeuvre), system.torque_scale, system.matrices.mesh.tip_index)
+
+
+def _check_fidelity(fidelity: str) -> None:
+    if fidelity not in FIDELITIES:
+        raise ParameterError(f"fidelity must be one of {FIDELITIES}, got {fidelity!r}")
+
+
+def tip_vibration(
+    designs,
+    params: ManipulatorParameters,
+    u=None,
+    *,
+    uncertainty: str = "lumped",
+    fidelity: str = "linear",
+    chunk: int = 4096,
+    **options,
+) -> np.ndarray:
+    """delta = max |u_tip(t)| [m] over the D8 window, for N rows of (design, u): (N,).
+
+    ``fidelity="linear"`` solves the linearised model exactly by modal superposition;
+    ``"nonlinear"`` integrates Eq. 9 (see :mod:`.nonlinear_response`); ``options`` go to
+    the peak search or the integrator.
+    """
+    _check_fidelity(fidelity)
+    designs = np.atleast_2d(np.asarray(designs, float))
+    N = designs.shape[0] if u is None else max(designs.shape[0], np.shape(u)[0])
+    designs = np.broadcast_to(designs, (N, 3))
+    t0, t1 = mv.window(params.manoeuvre)
+    out = np.empty(N)
+    if fidelity == "nonlinear":
+        from .nonlinear_response import integrate
+
+        for lo in range(0, N, chunk):
+            sl = slice(lo, min(N, lo + chunk))
+            sysm = build_system(designs[sl], params, None if u is None else np.asarray(u)[sl], uncertainty)
+            out[sl] = integrate(sysm, **options).peak_abs_tip(t0, t1)[0]
+        return out
+    for lo in range(0, N, chunk):
+        sl = slice(lo, min(N, lo + chunk))
+        sysm = build_system(designs[sl], params, None if u is None else np.asarray(u)[sl], uncertainty)
+        out[sl] = linear_response(sysm).peak_abs_tip(t0, t1, **options)[0]
+    return out

@@ -1,0 +1,289 @@
+"""Exact response of the linearised model ``M(0) q'' + C q' + K q = f`` by modal
+superposition (Eq. 9 linearised at q = 0; D6 damping optional).
+
+Each mode obeys ``eta'' + 2 zeta w eta' + w^2 eta = b tau(t)`` with ``b`` its hub
+participation. On every torque segment (constant + linear + sine, see
+:mod:`.manoeuvre`) the modal solution is closed-form: particular + homogeneous part,
+the latter fitted to the state carried over from the previous segment. The response can
+therefore be evaluated, with its first two time derivatives, at any time and to machine
+precision; the peak of ``|u_tip|`` is located on a coarse grid and refined by Newton's
+method on ``u_tip' = 0`` (D8: "compute the peak precisely").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .manoeuvre import Segment
+from .modal import Modes
+
+
+@dataclass
+class _SegmentCoefficients:
+    seg: Segment
+    # elastic modes, (S, m): particular A + B s + Im(Z e^{i W s}), homogeneous C, D
+    A: np.ndarray
+    B: np.ndarray
+    Z: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    # rigid mode (S,): initial state and loads
+    r_eta0: np.ndarray
+    r_etad0: np.ndarray
+    r_P: tuple[np.ndarray, np.ndarray, np.ndarray]
+    # tip deflection collapsed over modes: a + b s + Im(z e^{iWs}) + sum_m e^{-sig s}(c cos + d sin)
+    tip_a: np.ndarray | None = None
+    tip_b: np.ndarray | None = None
+    tip_z: np.ndarray | None = None
+    tip_cd: tuple[np.ndarray, ...] | None = None  # (c0, d0, c1, d1, c2, d2), (S, m) each
+
+
+class LinearResponse:
+    """Closed-form modal response of S samples to a segmented torque.
+
+    ``modes``: free-hub modes (mode 0 rigid); ``zeta`` (S, m) damping ratios;
+    ``scale`` (S,) torque scale (nominal inertia, or 1 for a sampled torque [N m]);
+    ``tip_index`` index of u_tip in q.
+    """
+
+    def __init__(self, modes: Modes, zeta: np.ndarray, segments: list[Segment], scale: np.ndarray, tip_index: int):
+        if modes.hub != "free":
+            raise ValueError("the time response needs the free-hub modes")
+        self.omega = modes.omega[:, 1:]
+        self.zeta = zeta[:, 1:]
+        self.sigma = self.zeta * self.omega
+        self.omega_d = self.omega * np.sqrt(1 - self.zeta**2)
+        self.tip_shape = modes.shapes[:, tip_index, 1:]
+        self.hub_shape = modes.shapes[:, 0, 1:]
+        self.rigid_hub = modes.shapes[:, 0, 0]
+        gain = modes.shapes[:, 0, :] * np.asarray(scale, float)[:, None]
+        self._gain = gain[:, 1:]
+        self._rgain = gain[:, 0]
+        self.segments = segments
+        self.starts = np.array([s.t0 for s in segments])
+        S, m = self.omega.shape
+        eta0 = np.zeros((S, m))
+        etad0 = np.zeros((S, m))
+        r0 = np.zeros(S)
+        rd0 = np.zeros(S)
+        self._coef: list[_SegmentCoefficients] = []
+        for seg in segments:
+            c = self._fit(seg, eta0, etad0, r0, rd0)
+            self._coef.append(c)
+            if np.isfinite(seg.t1):
+                ds = np.full((S, 1), seg.t1 - seg.t0)
+                eta0, etad0, _ = (x[:, 0, :] for x in self._modal(c, np.arange(S)[:, None], ds))
+                r0, rd0 = (x[:, 0] for x in self._rigid(c, np.arange(S)[:, None], ds))
+
+    # -- construction -------------------------------------------------------------
+    def _fit(self, seg, eta0, etad0, r0, rd0) -> _SegmentCoefficients:
+        w, z = self.omega, self.zeta
+        P0, P1, P2 = (self._gain * v for v in (seg.p0, seg.p1, seg.amp))
+        B = P1 / w**2
+        A = (P0 - 2 * z * w * B) / w**2
+        W = seg.freq
+        denom = w**2 - W**2 + 2j * z * w * W
+        if seg.amp and np.any(np.abs(denom) < 1e-9 * w**2):
+            raise ValueError("the torque frequency coincides with an undamped natural frequency (resonance)")
+        Z = P2 * np.exp(1j * seg.phase) / denom if seg.amp else np.zeros_like(w, dtype=complex)
+        C = eta0 - (A + Z.imag)
+        D = (etad0 - (B + (1j * W * Z).imag) + self.sigma * C) / self.omega_d
+        rP = tuple(self._rgain * v for v in (seg.p0, seg.p1, seg.amp))
+        c = _SegmentCoefficients(seg, A, B, Z, C, D, r0, rd0, rP)
+        phi = self.tip_shape
+        c.tip_a, c.tip_b, c.tip_z = (np.sum(phi * x, axis=1) for x in (A, B, Z))
+        sig, wd = self.sigma, self.omega_d
+        c0, d0 = phi * C, phi * D
+        c1, d1 = -sig * c0 + wd * d0, -sig * d0 - wd * c0
+        c2, d2 = -sig * c1 + wd * d1, -sig * d1 - wd * c1
+        c.tip_cd = (c0, d0, c1, d1, c2, d2)
+        return c
+
+    # -- evaluation ---------------------------------------------------------------
+    def _modal(self, c: _SegmentCoefficients, rows, s, modes=slice(None)):
+        """Modal eta, eta', eta'' at local times s for samples ``rows`` (same shape)."""
+        W = c.seg.freq
+        s3 = s[..., None]
+        sig, wd = self.sigma[rows, modes], self.omega_d[rows, modes]
+        e = np.exp(1j * W * s3) if c.seg.amp else None
+        Z = c.Z[rows, modes]
+        eta = c.A[rows, modes] + c.B[rows, modes] * s3
+        etad = np.broadcast_to(c.B[rows, modes], eta.shape).copy()
+        etadd = np.zeros_like(eta)
+        if e is not None:
+            eta += (Z * e).imag
+            etad += (1j * W * Z * e).imag
+            etadd += (-(W**2) * Z * e).imag
+        C, D = c.C[rows, modes], c.D[rows, modes]
+        decay = np.exp(-sig * s3) if np.any(self.sigma) else 1.0
+        cs, sn = np.cos(wd * s3), np.sin(wd * s3)
+        C1, D1 = -sig * C + wd * D, -sig * D - wd * C
+        C2, D2 = -sig * C1 + wd * D1, -sig * D1 - wd * C1
+        eta += decay * (C * cs + D * sn)
+        etad += decay * (C1 * cs + D1 * sn)
+        etadd += decay * (C2 * cs + D2 * sn)
+        return eta, etad, etadd
+
+    def _rigid(self, c: _SegmentCoefficients, rows, s):
+        P0, P1, P2 = (p[rows] for p in c.r_P)
+        eta = c.r_eta0[rows] + c.r_etad0[rows] * s + P0 * s**2 / 2 + P1 * s**3 / 6
+        etad = c.r_etad0[rows] + P0 * s + P1 * s**2 / 2
+        if c.seg.amp:
+            W, th = c.seg.freq, c.seg.phase
+            eta = eta + P2 * (s * np.cos(th) / W - (np.sin(W * s + th) - np.sin(th)) / W**2)
+            etad = etad + P2 * (np.cos(th) - np.cos(W * s + th)) / W
+        return eta, etad
+
+    def _locate(self, t: np.ndarray) -> np.ndarray:
+        return np.searchsorted(self.starts, t, side="right") - 1
+
+    def evaluate(self, t, *, hub: bool = False) -> dict[str, np.ndarray]:
+        """Tip deflection ``u`` [m] with ``ud`` [m/s], ``udd`` [m/s^2] (and with ``hub=True``
+        the hub angle ``phi`` [rad], ``phid`` [rad/s]) at times ``t`` [s] >= 0.
+
+        ``t`` is (nt,) shared by all samples or (S, k) per sample; results are (S, nt|k).
+        """
+        S = self.omega.shape[0]
+        t = np.asarray(t, dtype=float)
+        tt = np.broadcast_to(t, (S, t.shape[-1])) if t.ndim == 1 else t
+        out = self._tip_at(tt, slice(0, S))
+        if hub:
+            out["phi"] = np.zeros(tt.shape)
+            out["phid"] = np.zeros(tt.shape)
+            seg_idx = self._locate(tt)
+            for k, c in enumerate(self._coef):
+                r, cols = np.nonzero(seg_idx == k)
+                if r.size == 0:
+                    continue
+                s = tt[r, cols] - c.seg.t0
+                eta, etad, _ = self._modal(c, r, s)
+                hs = self.hub_shape[r]
+                rg, rgd = self._rigid(c, r, s)
+                out["phi"][r, cols] = np.einsum("qm,qm->q", hs, eta) + self.rigid_hub[r] * rg
+                out["phid"][r, cols] = np.einsum("qm,qm->q", hs, etad) + self.rigid_hub[r] * rgd
+        return out
+
+    def _tip_at(self, tt: np.ndarray, rows: slice, derivatives: bool = True) -> dict[str, np.ndarray]:
+        """Exact tip u (and u', u'' if ``derivatives``) at per-sample times tt (R, k)."""
+        lo = rows.start
+        out = {k: np.zeros(tt.shape) for k in (("u", "ud", "udd") if derivatives else ("u",))}
+        seg_idx = self._locate(tt)
+        for k, c in enumerate(self._coef):
+            r, cols = np.nonzero(seg_idx == k)
+            if r.size == 0:
+                continue
+            s = tt[r, cols] - c.seg.t0
+            g = r + lo
+            W = c.seg.freq
+            ze = c.tip_z[g] * np.exp(1j * W * s) if c.seg.amp else None
+            arg = self.omega_d[g] * s[:, None]
+            cs, sn = np.cos(arg), np.sin(arg)
+            if np.any(self.sigma):
+                decay = np.exp(-self.sigma[g] * s[:, None])
+                cs, sn = cs * decay, sn * decay
+            u = c.tip_a[g] + c.tip_b[g] * s + np.einsum("qm,qm->q", c.tip_cd[0][g], cs) + np.einsum("qm,qm->q", c.tip_cd[1][g], sn)
+            if ze is not None:
+                u += ze.imag
+            out["u"][r, cols] = u
+            if not derivatives:
+                continue
+            c1, d1, c2, d2 = (x[g] for x in c.tip_cd[2:])
+            ud = c.tip_b[g] + np.einsum("qm,qm->q", c1, cs) + np.einsum("qm,qm->q", d1, sn)
+            udd = np.einsum("qm,qm->q", c2, cs) + np.einsum("qm,qm->q", d2, sn)
+            if ze is not None:
+                ud += (1j * W * ze).imag
+                udd += (-(W**2) * ze).imag
+            out["ud"][r, cols] = ud
+            out["udd"][r, cols] = udd
+        return out
+
+    def _tip_grid(self, grid: np.ndarray, rows: slice, n_modes: int) -> np.ndarray:
+        """Approximate tip u on a shared sorted grid (R, nt), summing the first ``n_modes``
+        elastic modes in float32 (a coarse search only; :meth:`_tip_at` is exact)."""
+        lo, hi = rows.start, rows.stop
+        out = np.zeros((hi - lo, grid.size), dtype=np.float32)
+        bounds = np.searchsorted(grid, [c.seg.t0 for c in self._coef] + [np.inf], side="left")
+        for k, c in enumerate(self._coef):
+            j0, j1 = bounds[k], bounds[k + 1]
+            if j1 <= j0:
+                continue
+            s = grid[j0:j1] - c.seg.t0
+            u = (c.tip_a[rows, None] + c.tip_b[rows, None] * s).astype(np.float32)
+            if c.seg.amp:
+                z = c.tip_z[rows, None]
+                u += z.real * np.sin(c.seg.freq * s) + z.imag * np.cos(c.seg.freq * s)
+            s32 = s.astype(np.float32)
+            damped = bool(np.any(self.sigma))
+            for i in range(min(n_modes, self.omega.shape[1])):
+                arg = self.omega_d[rows, i, None].astype(np.float32) * s32
+                cs, sn = np.cos(arg), np.sin(arg)
+                term = c.tip_cd[0][rows, i, None].astype(np.float32) * cs + c.tip_cd[1][rows, i, None].astype(np.float32) * sn
+                if damped:
+                    term *= np.exp(-(self.sigma[rows, i, None] * s)).astype(np.float32)
+                u += term
+            out[:, j0:j1] = u
+        return out
+
+    # -- the vibration measure ------------------------------------------------------
+    def peak_abs_tip(
+        self,
+        t_start: float,
+        t_end: float,
+        *,
+        points_per_period: float = 8.0,
+        search_modes: int = 2,
+        candidates: int = 3,
+        local_points: int = 12,
+        newton_iterations: int = 4,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``delta = max |u_tip(t)|`` over ``[t_start, t_end]`` (D8) and its time [s], (S,) each.
+
+        1. A grid of ``points_per_period`` points per period of the fastest first mode,
+           summing the first ``search_modes`` elastic modes, brackets the ``candidates``
+           largest local peaks of each sample.
+        2. Each bracket (two grid cells) is scanned with ``local_points`` exact evaluations
+           (all modes), and the best point is polished by Newton steps on ``u' = 0``,
+           kept inside its sub-cell. The window ends are candidates too.
+        The result is the exact local maximum to round-off; the tests compare it with a
+        brute-force scan of the exact response.
+        """
+        S = self.omega.shape[0]
+        period = 2 * np.pi / np.max(self.omega_d[:, 0])
+        n = max(int(np.ceil((t_end - t_start) / period * points_per_period)) + 1, 3)
+        grid = np.linspace(t_start, t_end, n)
+        h = grid[1] - grid[0]
+        chunk = max(1, int(60000 // (n * max(1, search_modes))))
+        best = np.empty(S)
+        best_t = np.empty(S)
+        k = min(candidates, n - 2)
+        offsets = np.linspace(-h, h, local_points)
+        hs = offsets[1] - offsets[0]
+        for lo in range(0, S, chunk):
+            hi = min(S, lo + chunk)
+            rows = slice(lo, hi)
+            R = hi - lo
+            a = np.abs(self._tip_grid(grid, rows, search_modes))
+            idx = np.empty((R, k), dtype=np.intp)
+            ar = np.arange(R)
+            for c in range(k):  # the k largest values, each suppressing its neighbours
+                idx[:, c] = np.argmax(a, axis=1)
+                for off in (-1, 0, 1):
+                    a[ar, np.clip(idx[:, c] + off, 0, n - 1)] = -1.0
+            # local exact scan around every candidate: (R, k * local_points)
+            t = np.clip(grid[idx][:, :, None] + offsets, t_start, t_end).reshape(R, -1)
+            val = np.abs(self._tip_at(t, rows, derivatives=False)["u"])
+            j = np.argmax(val, axis=1)
+            tb = t[np.arange(R), j][:, None]
+            t_lo, t_hi = np.maximum(tb - hs, t_start), np.minimum(tb + hs, t_end)
+            for _ in range(newton_iterations):
+                r = self._tip_at(tb, rows)
+                udd = np.where(r["udd"] != 0, r["udd"], 1.0)
+                tb = np.clip(tb - r["ud"] / udd, t_lo, t_hi)
+            t_all = np.concatenate([tb, t[np.arange(R), j][:, None], np.broadcast_to(np.array([t_start, t_end]), (R, 2))], axis=1)
+            val = np.abs(self._tip_at(t_all, rows, derivatives=False)["u"])
+            j = np.argmax(val, axis=1)
+            best[lo:hi] = val[np.arange(R), j]
+            best_t[lo:hi] = t_all[np.arange(R), j]
+        return best, best_t

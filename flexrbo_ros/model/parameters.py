@@ -1,0 +1,284 @@
+"""Typed, validated parameters of the one-link flexible manipulator (paper Tables 5-6).
+
+All values are SI: m, kg, s, rad, N, Pa (N/m^2), kg/m^3, kg m^2.
+
+Table 5 prints ``h = 0.02, b = 0.003`` while the text (Sect. 4.1) uses ``h = 0.003`` by
+``b = 0.02``; the link bends across its width ``b >> h`` (decision D1), so the nominal
+section here is ``h = 0.003 m, b = 0.020 m``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Mapping
+
+import numpy as np
+
+#: Names of the design variables x_d, in order (paper Sect. 3).
+DESIGN_NAMES = ("hub_inertia", "thickness", "width")
+#: Table 6 bounds of x_d = [I_m1 [kg m^2], h [m], b [m]].
+DESIGN_LOWER = np.array([5e-6, 0.001, 0.025])
+DESIGN_UPPER = np.array([5e-5, 0.003, 0.030])
+
+SECTION_FORMULAS = ("polar", "inplane", "outofplane")
+
+
+class ParameterError(ValueError):
+    """A non-finite or non-physical parameter value."""
+
+
+def _check_positive(owner: str, name: str, value: float, *, allow_zero: bool = False) -> None:
+    if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool):
+        raise ParameterError(f"{owner}.{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParameterError(f"{owner}.{name} must be finite, got {value!r}")
+    if value < 0 or (value == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ParameterError(f"{owner}.{name} must be {bound}, got {value!r}")
+
+
+class _Validated:
+    """Mixin: every float field must be positive and finite unless listed in ``_zero_ok``."""
+
+    _zero_ok: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        for f in fields(self):  # type: ignore[arg-type]
+            v = getattr(self, f.name)
+            if f.type in ("float", float):
+                _check_positive(type(self).__name__, f.name, v, allow_zero=f.name in self._zero_ok)
+
+
+@dataclass(frozen=True)
+class Material(_Validated):
+    """Link material (Table 5)."""
+
+    youngs_modulus: float = 7.0e10  #: E [Pa]
+    density: float = 2700.0  #: rho [kg/m^3]
+
+
+@dataclass(frozen=True)
+class Hub(_Validated):
+    """Cylindrical hub: its inertia is design variable I_m1; radius r_m1 fixes its mass (D2)."""
+
+    inertia: float = 0.1  #: I_m1 [kg m^2] (Table 5 nominal; Table 6 bounds it for the design)
+    radius: float = 0.01  #: r_m1 [m]
+
+
+@dataclass(frozen=True)
+class TipMass(_Validated):
+    """Point payload at the tip."""
+
+    _zero_ok = ("mass",)
+    mass: float = 0.1  #: m_p1 [kg]
+
+
+@dataclass(frozen=True)
+class Link(_Validated):
+    """Rectangular flexible link discretised with ``n_elements`` Hermite elements (D5)."""
+
+    length: float = 1.0  #: l_1 [m]
+    thickness: float = 0.003  #: h [m]
+    width: float = 0.020  #: b [m]
+    n_elements: int = 4  #: n_1j [-]
+    section: str = "polar"  #: second-moment formula (D1): polar | inplane | outofplane
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not isinstance(self.n_elements, (int, np.integer)) or not 1 <= self.n_elements <= 200:
+            raise ParameterError(f"Link.n_elements must be an integer in [1, 200], got {self.n_elements!r}")
+        if self.section not in SECTION_FORMULAS:
+            raise ParameterError(f"Link.section must be one of {SECTION_FORMULAS}, got {self.section!r}")
+
+
+@dataclass(frozen=True)
+class Manoeuvre(_Validated):
+    """Rest-to-rest slew with feed-forward torque from the nominal rigid inertia (D7).
+
+    ``profile`` is ``cycloidal`` (sine acceleration; default), ``bang-bang`` or ``sampled``
+    (then ``torque_samples`` gives tau [N m] at ``torque_times`` [s], linear in between,
+    zero afterwards). ``window`` (D8) is ``motion`` (peak over ``[0, T + rest_time]``,
+    the default) or ``residual`` (peak over ``[T, T + rest_time]`` only).
+    """
+
+    _zero_ok = ("rest_time",)
+    angle: float = 1.0  #: dphi [rad]
+    duration: float = 1.0  #: T [s]
+    rest_time: float = 0.5  #: t_r [s] observed after the slew
+    profile: str = "cycloidal"
+    window: str = "motion"
+    torque_times: tuple[float, ...] = ()
+    torque_samples: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.profile not in ("cycloidal", "bang-bang", "sampled"):
+            raise ParameterError(f"Manoeuvre.profile must be cycloidal, bang-bang or sampled, got {self.profile!r}")
+        if self.window not in ("motion", "residual"):
+            raise ParameterError(f"Manoeuvre.window must be motion or residual, got {self.window!r}")
+        if self.profile == "sampled":
+            t = np.asarray(self.torque_times, float)
+            tau = np.asarray(self.torque_samples, float)
+            if t.ndim != 1 or t.size < 2 or t.shape != tau.shape:
+                raise ParameterError("sampled torque needs torque_times and torque_samples of equal length >= 2")
+            if not (np.all(np.isfinite(t)) and np.all(np.isfinite(tau))) or t[0] != 0 or np.any(np.diff(t) <= 0):
+                raise ParameterError("torque_times must be finite, start at 0 and increase strictly")
+            object.__setattr__(self, "duration", float(t[-1]))
+
+
+@dataclass(frozen=True)
+class Damping(_Validated):
+    """Optional linear damping (D6): ``kind`` none | modal (ratio ``zeta`` on every mode) |
+    rayleigh (``C = alpha M + beta K``)."""
+
+    _zero_ok = ("zeta", "alpha", "beta")
+    kind: str = "none"
+    zeta: float = 0.0  #: modal damping ratio [-]
+    alpha: float = 0.0  #: Rayleigh mass coefficient [1/s]
+    beta: float = 0.0  #: Rayleigh stiffness coefficient [s]
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.kind not in ("none", "modal", "rayleigh"):
+            raise ParameterError(f"Damping.kind must be none, modal or rayleigh, got {self.kind!r}")
+        if self.zeta >= 1:
+            raise ParameterError("Damping.zeta must be < 1 (underdamped modes)")
+
+
+@dataclass(frozen=True)
+class Limits(_Validated):
+    """Bounds of the constraints and of the reliability (Table 6)."""
+
+    vibration: float = 0.001  #: delta^(u) [m]
+    static_deflection: float = 0.002  #: y^(u) [m]
+    min_frequency: float = 70.0  #: omega^(l) [rad/s]
+    tip_force: float = 1.0  #: f_t [N] for the static tip deflection (D3)
+
+
+@dataclass(frozen=True)
+class Uncertainty(_Validated):
+    """Dispersions of x_u = [E, rho, m_p1] (Eq. 19, D9) and the KL field settings (D10)."""
+
+    cov_youngs_modulus: float = 0.05  #: delta_E [-]
+    cov_density: float = 0.05  #: delta_rho [-]
+    cov_tip_mass: float = 0.20  #: delta_mp [-]
+    correlation_length: float = 0.25  #: l_cor [m]
+    n_kl: int = 4  #: KL terms per field
+    field_domain: str = "element"  #: element (paper's Omega_x = one element) | link
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not isinstance(self.n_kl, (int, np.integer)) or not 1 <= self.n_kl <= 50:
+            raise ParameterError(f"Uncertainty.n_kl must be an integer in [1, 50], got {self.n_kl!r}")
+        if self.field_domain not in ("element", "link"):
+            raise ParameterError(f"Uncertainty.field_domain must be element or link, got {self.field_domain!r}")
+
+
+@dataclass(frozen=True)
+class ManipulatorParameters:
+    """Everything that defines the model apart from the design x_d."""
+
+    material: Material = field(default_factory=Material)
+    link: Link = field(default_factory=Link)
+    hub: Hub = field(default_factory=Hub)
+    tip: TipMass = field(default_factory=TipMass)
+    manoeuvre: Manoeuvre = field(default_factory=Manoeuvre)
+    damping: Damping = field(default_factory=Damping)
+    limits: Limits = field(default_factory=Limits)
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+
+    def with_design(self, design: "Design") -> "ManipulatorParameters":
+        """These parameters with the hub inertia and section of ``design``."""
+        return replace(
+            self,
+            hub=replace(self.hub, inertia=design.hub_inertia),
+            link=replace(self.link, thickness=design.thickness, width=design.width),
+        )
+
+    @property
+    def design(self) -> "Design":
+        return Design(self.hub.inertia, self.link.thickness, self.link.width)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "ManipulatorParameters":
+        """Build from a nested mapping (e.g. a YAML file); unknown keys are errors."""
+        groups = {f.name: f for f in fields(cls)}
+        kwargs = {}
+        for key, value in (data or {}).items():
+            if key not in groups:
+                raise ParameterError(f"unknown parameter group {key!r}; expected one of {sorted(groups)}")
+            sub_cls = groups[key].default_factory  # type: ignore[misc]
+            if not isinstance(value, Mapping):
+                raise ParameterError(f"parameter group {key!r} must be a mapping")
+            names = {f.name for f in fields(sub_cls) if not f.name.startswith("_")}
+            bad = set(value) - names
+            if bad:
+                raise ParameterError(f"unknown parameter(s) {sorted(bad)} in {key!r}; expected {sorted(names)}")
+            kwargs[key] = sub_cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in value.items()})
+        return cls(**kwargs)
+
+    def override(self, dotted: Mapping[str, Any]) -> "ManipulatorParameters":
+        """Copy with ``{"group.name": value}`` overrides (the CLI's ``--set``)."""
+        nested: dict[str, dict[str, Any]] = {}
+        for key, value in dotted.items():
+            group, _, name = key.partition(".")
+            if not name:
+                raise ParameterError(f"override {key!r} must look like group.name, e.g. material.density")
+            nested.setdefault(group, {})[name] = value
+        current = self.to_dict()
+        for group, values in nested.items():
+            if group not in current:
+                raise ParameterError(f"unknown parameter group {group!r}; expected one of {sorted(current)}")
+            current[group].update(values)
+        return ManipulatorParameters.from_dict(current)
+
+
+@dataclass(frozen=True)
+class Design:
+    """The design vector x_d = [I_m1 [kg m^2], h [m], b [m]] (paper Sect. 3)."""
+
+    hub_inertia: float
+    thickness: float
+    width: float
+
+    def __post_init__(self) -> None:
+        for name in DESIGN_NAMES:
+            _check_positive("Design", name, getattr(self, name))
+
+    @classmethod
+    def from_array(cls, x: Any) -> "Design":
+        arr = np.asarray(x, dtype=float).ravel()
+        if arr.size != 3:
+            raise ParameterError(f"a design has 3 values [I_m1, h, b], got {arr.size}")
+        return cls(*map(float, arr))
+
+    def to_array(self) -> np.ndarray:
+        return np.array([self.hub_inertia, self.thickness, self.width])
+
+    @property
+    def within_bounds(self) -> bool:
+        """Whether x_d lies inside Table 6's bounds (evaluation outside them is allowed)."""
+        return within_bounds(self.to_array()[None])[0]
+
+
+def validate_designs(designs: Any) -> np.ndarray:
+    """Check a (K, 3) array of designs: finite and positive, else :class:`ParameterError`."""
+    x = np.atleast_2d(np.asarray(designs, dtype=float))
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise ParameterError(f"designs must have shape (K, 3) = [I_m1, h, b] per row, got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ParameterError("designs must be finite")
+    if np.any(x <= 0):
+        raise ParameterError("design values I_m1, h, b must be > 0")
+    return x
+
+
+def within_bounds(designs: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+    """(K,) bool: rows of ``designs`` inside Table 6's bounds (with a relative tolerance)."""
+    x = np.atleast_2d(designs)
+    return np.all((x >= DESIGN_LOWER * (1 - rtol)) & (x <= DESIGN_UPPER * (1 + rtol)), axis=1)
