@@ -1,0 +1,551 @@
+"""First-order reliability method (FORM) in standard-normal space, batched.
+
+FORM finds the design point ``u* = argmin |u| s.t. g(u) = 0`` (paper Eq. 27) and
+approximates ``P_f = Phi(-beta)`` (Eq. 26) with the signed index
+``beta = sign(g(0)) |u*|``.
+
+Two iterations are available:
+
+``"hlrf"``
+    Hasofer-Lind-Rackwitz-Fiessler: jump to the point of the linearised limit state
+    nearest the origin, ``u_{k+1} = ((grad.u_k - g(u_k)) / |grad|^2) grad``. Fast, but may
+    oscillate or diverge on strongly non-linear limit states.
+``"ihlrf"`` (default)
+    Improved HL-RF of Zhang & Der Kiureghian (1995): the HL-RF point only gives the search
+    direction ``d = u_HLRF - u``; the step ``lambda`` is chosen by an Armijo backtracking
+    on the merit function ``m(u) = |u|^2 / 2 + c |g(u)|`` with ``c > |u| / |grad g|``
+    (here ``c = 2 max(|u|, |u_HLRF|) / |grad g|``, which is also positive at ``u = 0``).
+    ``d`` is a descent direction of ``m`` (directional derivative ``u.d - c|g| < 0``
+    away from the solution), which makes the iteration globally convergent. A step is
+    accepted when ``m(u + lambda d) <= m(u) + 0.5 lambda (u.d - c|g|)``. The first trial
+    is ``min(1, 2 lambda_prev)`` (so a curved limit state that needed short steps does not
+    pay a rejected full step every iteration) and rejected trials are shortened by the
+    safeguarded minimiser of the quadratic merit model (factor in ``[0.1, 0.5]``); on a
+    nearly linear limit state every step is the full HL-RF step.
+
+Gradients are finite differences with a per-variable step ``h_i = fd_step max(1, |u_i|)``
+and the whole stencil (plus the centre when its value is not already known) is evaluated
+in ONE call of ``g``; every line-search trial is one call (or ``line_search_points``
+trials per call). Every evaluated point is counted. The iteration stops only when the
+point is on the limit state (``|g(u)| <= tol |g(0)|``) AND stationary
+(``1 - |alpha.u| / |u| <= stationarity_tol`` with ``alpha = -grad/|grad|``, or
+``|u| ~ 0``); otherwise ``converged`` is False with a ``message`` saying why.
+
+Implementation: each start of each problem is a generator that yields the points it needs
+and receives their values. :func:`form_batch` drives many of them and stacks their requests
+into one call of the limit state per round, so a problem gets exactly the same iterates
+whether it is solved alone (:func:`form`) or in a batch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Generator, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.stats import norm
+
+from flexrbo_ros.reliability.result import FormResult
+
+__all__ = ["form", "form_batch"]
+
+#: Armijo sufficient-decrease factor and backtracking ratio (Zhang & Der Kiureghian 1995).
+ARMIJO_A = 0.5
+ARMIJO_B = 0.5
+#: merit-function penalty factor: c = MERIT_GAMMA * max(|u|, |u_HLRF|) / |grad g| (> 1).
+MERIT_GAMMA = 2.0
+#: maximum number of line-search trials per iteration (smallest step B**(n-1)).
+MAX_LINE_SEARCH = 16
+#: first trial step of an iteration: min(1, LS_GROWTH * previous accepted step).
+LS_GROWTH = 2.0
+#: |u| below this counts as the origin for the stationarity test.
+U_TINY = 1e-12
+
+# status codes (see FormResult)
+CONVERGED, MAX_ITER, BUDGET, NONFINITE, LINE_SEARCH, ZERO_GRAD = range(6)
+
+GBatch = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class _Options:
+    method: str
+    tol: float
+    stationarity_tol: float
+    max_iterations: int
+    max_evaluations: int | None
+    fd_step: float
+    fd_scheme: str
+    line_search_points: int
+
+
+@dataclass
+class _Shared:
+    """Per-problem data shared by its starts: g(0), set after the first call."""
+
+    g0: float | None = None
+
+
+@dataclass
+class _Outcome:
+    """What one start returns."""
+
+    status: int
+    message: str
+    u: np.ndarray | None = None
+    gu: float = float("nan")
+    alpha: np.ndarray | None = None
+    evaluations: int = 0
+    calls: int = 0
+    iterations: int = 0
+    history: list[tuple[np.ndarray, float]] = field(default_factory=list)
+
+
+# --------------------------------------------------------------------------- one start
+def _stencil(u: np.ndarray, with_centre: bool, opt: _Options) -> tuple[np.ndarray, np.ndarray]:
+    """Points of the finite-difference stencil at ``u`` (centre first if requested)."""
+    dim = u.size
+    h = opt.fd_step * np.maximum(1.0, np.abs(u))
+    steps = np.diag(h)
+    parts = [u[None, :]] if with_centre else []
+    parts.append(u + steps)
+    if opt.fd_scheme == "central":
+        parts.append(u - steps)
+    pts = np.concatenate(parts, axis=0)
+    assert pts.shape == (dim * (2 if opt.fd_scheme == "central" else 1) + with_centre, dim)
+    return pts, h
+
+
+def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.ndarray, np.ndarray | None, _Outcome]:
+    """One FORM start. Yields ``(m, dim)`` points, receives ``(m,)`` values or ``None``
+    when the evaluation budget refuses the request; returns an :class:`_Outcome`."""
+    dim = u0.size
+    u = u0.astype(float).copy()
+    gu: float | None = None  # g(u) if already known
+    out = _Outcome(status=MAX_ITER, message="")
+    last_alpha: np.ndarray | None = None
+    last_u: np.ndarray | None = None
+    last_g = float("nan")
+    lam_prev = 1.0
+
+    def finish(status: int, message: str) -> _Outcome:
+        out.status, out.message = status, message
+        out.u, out.gu, out.alpha = last_u, last_g, last_alpha
+        return out
+
+    def refused(npts: int) -> _Outcome:
+        return finish(
+            BUDGET,
+            f"evaluation budget exhausted: the next call needs {npts} point(s), which would "
+            f"exceed max_evaluations={opt.max_evaluations}; not converged",
+        )
+
+    while True:
+        # ---- value (if unknown) and finite-difference gradient at u, one call
+        pts, h = _stencil(u, gu is None, opt)
+        vals = yield pts
+        if vals is None:
+            return refused(len(pts))
+        out.evaluations += len(pts)
+        out.calls += 1
+        if gu is None:
+            gu, vals = float(vals[0]), vals[1:]
+        out.iterations += 1
+        g0 = shared.g0
+        if g0 is None or not math.isfinite(g0):
+            return finish(NONFINITE, f"limit state is not finite at the mean point u=0 (g(0)={g0})")
+        if not math.isfinite(gu) or not np.all(np.isfinite(vals)):
+            return finish(
+                NONFINITE,
+                f"limit state returned a non-finite value at iteration {out.iterations} "
+                f"(u={np.array2string(u, precision=4)}); not converged",
+            )
+        if opt.fd_scheme == "central":
+            grad = (vals[:dim] - vals[dim:]) / (2.0 * h)
+        else:
+            grad = (vals - gu) / h
+        out.history.append((u.copy(), gu))
+        gnorm = float(np.linalg.norm(grad))
+        last_u, last_g = u.copy(), gu
+        if not (gnorm > 0.0 and math.isfinite(gnorm)):
+            return finish(ZERO_GRAD, f"zero or non-finite gradient at iteration {out.iterations}; not converged")
+        last_alpha = -grad / gnorm
+
+        if g0 == 0.0 and np.any(u != 0.0):
+            # the mean point is on the limit state: it is the design point (beta = 0)
+            u, gu = np.zeros(dim), 0.0
+            continue
+
+        # ---- stopping: on the limit state AND stationary
+        unorm = float(np.linalg.norm(u))
+        scale = abs(g0) if g0 != 0.0 else 1.0
+        on_surface = abs(gu) <= opt.tol * scale
+        misalign = 0.0 if unorm <= U_TINY else 1.0 - abs(float(last_alpha @ u)) / unorm
+        if on_surface and misalign <= opt.stationarity_tol:
+            return finish(
+                CONVERGED,
+                f"converged: |g(u*)|/|g(0)| = {abs(gu) / scale:.2e} <= tol and "
+                f"1 - |alpha.u*|/|u*| = {max(misalign, 0.0):.2e} <= stationarity_tol",
+            )
+        if out.iterations >= opt.max_iterations:
+            return finish(
+                MAX_ITER,
+                f"maximum number of iterations ({opt.max_iterations}) reached without "
+                f"convergence (|g|/|g(0)| = {abs(gu) / scale:.2e}, "
+                f"1 - |alpha.u|/|u| = {misalign:.2e})",
+            )
+
+        # ---- HL-RF point
+        u_hl = ((float(grad @ u) - gu) / gnorm**2) * grad
+        if opt.method == "hlrf":
+            u, gu = u_hl, None
+            continue
+
+        # ---- iHLRF: Armijo line search on the merit function along d = u_hl - u
+        d = u_hl - u
+        c = MERIT_GAMMA * max(unorm, float(np.linalg.norm(u_hl))) / gnorm
+        m0 = 0.5 * unorm**2 + c * abs(gu)
+        slope = min(float(u @ d) - c * abs(gu), 0.0)  # grad g . d = -g(u)
+        accepted = False
+        trial = 0
+        lam = min(1.0, LS_GROWTH * lam_prev)
+        while trial < MAX_LINE_SEARCH and not accepted:
+            n_try = min(opt.line_search_points, MAX_LINE_SEARCH - trial)
+            lams = lam * ARMIJO_B ** np.arange(n_try)
+            trial_pts = u + lams[:, None] * d
+            tv = yield trial_pts
+            if tv is None:
+                return refused(len(trial_pts))
+            out.evaluations += len(trial_pts)
+            out.calls += 1
+            merit = 0.5 * np.sum(trial_pts**2, axis=1) + c * np.abs(tv)
+            ok = np.isfinite(tv) & (merit <= m0 + ARMIJO_A * lams * slope)
+            if np.any(ok):
+                j = int(np.argmax(ok))  # largest accepted step
+                u, gu = trial_pts[j].copy(), float(tv[j])
+                lam_prev = float(lams[j])
+                accepted = True
+            elif n_try == 1 and np.isfinite(merit[0]):
+                # safeguarded minimiser of the quadratic through m0, slope and m(lam)
+                lo = lams[0]
+                curv = merit[0] - m0 - slope * lo
+                lam = lo * ARMIJO_B if curv <= 0 else min(max(-slope * lo * lo / (2.0 * curv), 0.1 * lo), ARMIJO_B * lo)
+            else:
+                lam = float(lams[-1]) * ARMIJO_B
+            trial += n_try
+        if not accepted:
+            return finish(
+                LINE_SEARCH,
+                f"line search failed at iteration {out.iterations}: no sufficient decrease of "
+                f"the merit function after {MAX_LINE_SEARCH} trial steps; not converged",
+            )
+
+
+# --------------------------------------------------------------------------- one problem
+def _beta_of(u: np.ndarray | None, g0: float | None) -> float:
+    if u is None or g0 is None or not math.isfinite(g0):
+        return float("nan")
+    return float(np.sign(g0) * np.linalg.norm(u))
+
+
+def _make_result(best: _Outcome, g0: float | None, opt: _Options, evaluations: int, calls: int,
+                 iterations: int, starts: int, n_conv: int, message: str) -> FormResult:
+    beta = _beta_of(best.u, g0)
+    return FormResult(
+        beta=beta,
+        reliability=float(norm.cdf(beta)),
+        failure_probability=float(norm.sf(beta)),
+        design_point=None if best.u is None else best.u.copy(),
+        importance_factors=None if best.alpha is None else best.alpha.copy(),
+        evaluations=int(evaluations),
+        iterations=int(iterations),
+        converged=best.status == CONVERGED,
+        message=message,
+        method=opt.method,
+        status=int(best.status),
+        calls=int(calls),
+        g0=float("nan") if g0 is None else float(g0),
+        limit_state_value=float(best.gu),
+        starts=starts,
+        starts_converged=n_conv,
+        history=best.history,
+    )
+
+
+def _run_problem(starts: np.ndarray, opt: _Options) -> Generator[np.ndarray, np.ndarray, FormResult]:
+    """All starts of one problem; row 0 of ``starts`` is the primary start. Yields the
+    stacked requests of its active starts (plus ``u = 0`` in the first call if no start is
+    at the origin), enforcing the per-problem evaluation budget in start order."""
+    n_starts, dim = starts.shape
+    shared = _Shared()
+    gens = [_run_start(s, opt, shared) for s in starts]
+    pending: dict[int, np.ndarray] = {i: next(gen) for i, gen in enumerate(gens)}
+    outcomes: list[_Outcome | None] = [None] * n_starts
+    zero_from_primary = not np.any(starts[0] != 0.0)
+    budget = opt.max_evaluations
+    used = 0
+    calls = 0
+    first = True
+    while pending:
+        extra = 1 if (first and not zero_from_primary) else 0
+        taken: list[int] = []
+        parts: list[np.ndarray] = []
+        size = extra
+        for i in sorted(pending):
+            req = pending[i]
+            if budget is not None and used + size + len(req) > budget:
+                try:
+                    gens[i].send(None)
+                except StopIteration as stop:
+                    outcomes[i] = stop.value
+                del pending[i]
+                continue
+            taken.append(i)
+            parts.append(req)
+            size += len(req)
+        if not taken:
+            break
+        if extra:
+            parts.insert(0, np.zeros((1, dim)))
+        vals = yield np.concatenate(parts, axis=0)
+        used += size
+        calls += 1
+        if first:
+            shared.g0 = float(vals[0])  # u = 0 is row 0 either way
+            vals = vals[extra:]
+            first = False
+        offset = 0
+        for i, req in zip(taken, parts[extra:]):
+            v = vals[offset:offset + len(req)]
+            offset += len(req)
+            try:
+                pending[i] = gens[i].send(v)
+            except StopIteration as stop:
+                outcomes[i] = stop.value
+                del pending[i]
+
+    done = [o for o in outcomes if o is not None]
+    assert len(done) == n_starts
+    conv = [i for i, o in enumerate(done) if o.status == CONVERGED]
+    iterations = sum(o.iterations for o in done)
+    if conv:
+        best_i = min(conv, key=lambda i: float(np.linalg.norm(done[i].u)))
+    else:
+        best_i = 0
+    best = done[best_i]
+    message = best.message
+    if n_starts > 1:
+        if conv:
+            message += f" (start {best_i} of {n_starts}: smallest |u*| of {len(conv)} converged starts)"
+        else:
+            message += f" (none of {n_starts} starts converged; primary start reported)"
+    if used == 0 and best.status == BUDGET:
+        message = (f"evaluation budget exhausted before the first call: max_evaluations="
+                   f"{budget} is smaller than one gradient stencil; not converged")
+    return _make_result(best, shared.g0, opt, used, calls, iterations, n_starts, len(conv), message)
+
+
+# --------------------------------------------------------------------------- public API
+def _options(method: str, tol: float, stationarity_tol: float, max_iterations: int,
+             max_evaluations: int | None, fd_step: float, fd_scheme: str,
+             line_search_points: int) -> _Options:
+    if method not in ("hlrf", "ihlrf"):
+        raise ValueError(f"method must be 'hlrf' or 'ihlrf', not {method!r}")
+    if fd_scheme not in ("forward", "central"):
+        raise ValueError(f"fd_scheme must be 'forward' or 'central', not {fd_scheme!r}")
+    if not (tol > 0 and stationarity_tol > 0 and fd_step > 0):
+        raise ValueError("tol, stationarity_tol and fd_step must be positive")
+    if int(max_iterations) < 1:
+        raise ValueError("max_iterations must be >= 1")
+    if max_evaluations is not None and int(max_evaluations) < 0:
+        raise ValueError("max_evaluations must be >= 0 or None")
+    if int(line_search_points) < 1:
+        raise ValueError("line_search_points must be >= 1")
+    return _Options(method, float(tol), float(stationarity_tol), int(max_iterations),
+                    None if max_evaluations is None else int(max_evaluations),
+                    float(fd_step), fd_scheme, int(line_search_points))
+
+
+def _starts(u0: np.ndarray, multistart: int, scale: float, seed) -> np.ndarray:
+    if multistart < 0:
+        raise ValueError("multistart must be >= 0")
+    if multistart == 0:
+        return u0[None, :]
+    rng = np.random.default_rng(seed)
+    extra = u0 + scale * rng.standard_normal((multistart, u0.size))
+    return np.concatenate([u0[None, :], extra], axis=0)
+
+
+def form_batch(
+    g_batch: GBatch,
+    dims_or_K: int | Sequence[int],
+    dim: int | None = None,
+    *,
+    u0: np.ndarray | None = None,
+    method: str = "ihlrf",
+    tol: float = 1e-4,
+    stationarity_tol: float = 1e-4,
+    max_iterations: int = 100,
+    max_evaluations: int | None = None,
+    fd_step: float = 1e-3,
+    fd_scheme: str = "forward",
+    multistart: int = 0,
+    multistart_scale: float = 1.0,
+    seed=None,
+    line_search_points: int = 1,
+) -> list[FormResult]:
+    """FORM for K independent limit states at once, one stacked call per round.
+
+    Parameters
+    ----------
+    g_batch
+        ``g_batch(u, k_index) -> (N,)`` with ``u`` of shape ``(N, dim)`` in standard-normal
+        space and ``k_index`` ``(N,)`` ints saying which problem each row belongs to. It is
+        called once per round with the stencil / line-search points of all still active
+        problems stacked (rows of a problem are contiguous, problems in increasing k).
+    dims_or_K
+        Either K (an int; then ``dim`` is required) or a sequence of the K problems'
+        dimensions, which must all be equal because the rows share one array (pad with
+        dummy variables otherwise).
+    u0
+        Start: ``None`` (origin), ``(dim,)`` for all problems or ``(K, dim)``.
+    seed
+        Seed of the multistart starts: one value used by every problem (so problem k
+        gets the same starts as ``form(..., seed=seed)``) or a sequence of K seeds.
+    max_evaluations
+        Budget in points per problem.
+
+    Other parameters are those of :func:`form`. Problems converge (or fail) independently
+    and drop out; each result equals that of a separate :func:`form` call with
+    ``g = lambda u: g_batch(u, full(len(u), k))``.
+    """
+    if isinstance(dims_or_K, (int, np.integer)):
+        K = int(dims_or_K)
+        if dim is None:
+            raise ValueError("form_batch(g_batch, K, dim): dim is required when K is given")
+    else:
+        dims = [int(d) for d in dims_or_K]
+        K = len(dims)
+        if K and any(d != dims[0] for d in dims):
+            raise ValueError("all problems of a batch must have the same dim (rows are stacked)")
+        if dim is not None and K and dims[0] != dim:
+            raise ValueError("dim disagrees with dims_or_K")
+        dim = dims[0] if K else (dim or 1)
+    dim = int(dim)
+    if K < 0 or dim < 1:
+        raise ValueError("K must be >= 0 and dim >= 1")
+    opt = _options(method, tol, stationarity_tol, max_iterations, max_evaluations, fd_step,
+                   fd_scheme, line_search_points)
+    if u0 is None:
+        U0 = np.zeros((K, dim))
+    else:
+        U0 = np.asarray(u0, dtype=float)
+        if U0.shape == (dim,):
+            U0 = np.broadcast_to(U0, (K, dim))
+        elif U0.shape != (K, dim):
+            raise ValueError(f"u0 must have shape ({dim},) or ({K}, {dim}), not {U0.shape}")
+    if seed is not None and not isinstance(seed, (int, np.integer, np.random.SeedSequence,
+                                                   np.random.Generator, np.random.BitGenerator)):
+        seeds = list(seed)
+        if len(seeds) != K:
+            raise ValueError(f"seed must be one value or a sequence of K={K} seeds")
+    else:
+        seeds = [seed] * K
+
+    problems = [_run_problem(_starts(U0[k].copy(), int(multistart), float(multistart_scale), seeds[k]), opt)
+                for k in range(K)]
+    results: list[FormResult | None] = [None] * K
+    pending: dict[int, np.ndarray] = {}
+    for k, p in enumerate(problems):
+        try:
+            pending[k] = next(p)
+        except StopIteration as stop:
+            results[k] = stop.value
+    while pending:
+        ks = sorted(pending)
+        reqs = [pending[k] for k in ks]
+        counts = [len(r) for r in reqs]
+        pts = np.concatenate(reqs, axis=0)
+        k_index = np.repeat(np.asarray(ks, dtype=int), counts)
+        vals = np.asarray(g_batch(pts, k_index), dtype=float).reshape(-1)
+        if vals.shape != (len(pts),):
+            raise ValueError(f"limit state returned {vals.size} values for {len(pts)} points")
+        offset = 0
+        for k, n in zip(ks, counts):
+            v = vals[offset:offset + n].copy()
+            offset += n
+            try:
+                pending[k] = problems[k].send(v)
+            except StopIteration as stop:
+                results[k] = stop.value
+                del pending[k]
+    return [r for r in results]  # type: ignore[misc]
+
+
+def form(
+    g: Callable[[np.ndarray], np.ndarray],
+    dim: int,
+    *,
+    u0: np.ndarray | None = None,
+    method: str = "ihlrf",
+    tol: float = 1e-4,
+    stationarity_tol: float = 1e-4,
+    max_iterations: int = 100,
+    max_evaluations: int | None = None,
+    fd_step: float = 1e-3,
+    fd_scheme: str = "forward",
+    multistart: int = 0,
+    multistart_scale: float = 1.0,
+    seed=None,
+    line_search_points: int = 1,
+) -> FormResult:
+    """FORM design point and signed reliability index of ``g`` (paper Eqs. 26-27).
+
+    Parameters
+    ----------
+    g
+        Limit state on standard-normal points: ``g(u) -> (n,)`` for ``u`` of shape
+        ``(n, dim)``; ``g >= 0`` safe. Called once per iteration for the whole stencil
+        and once per line-search call.
+    u0
+        Starting point (default the origin). ``g(0)`` is always evaluated (it fixes the
+        sign of beta and the tolerance scale), in the first call.
+    method
+        ``"ihlrf"`` (default, merit-function line search) or ``"hlrf"``.
+    tol
+        Limit-state tolerance: ``|g(u*)| <= tol |g(0)|`` (``tol`` alone if ``g(0) == 0``).
+    stationarity_tol
+        ``1 - |alpha.u*| / |u*| <= stationarity_tol``.
+    max_iterations
+        Maximum number of iterations (gradient evaluations) per start.
+    max_evaluations
+        Budget in points (all starts together). Never exceeded: when the next call would
+        exceed it, FORM stops with ``converged=False``, ``status=2`` and a message.
+    fd_step, fd_scheme
+        Finite-difference step ``h_i = fd_step max(1, |u_i|)``; ``"forward"`` needs
+        ``dim`` (+1 for the centre) points per iteration, ``"central"`` ``2 dim`` (+1).
+    multistart, multistart_scale, seed
+        Number of extra starts drawn from ``N(u0, multistart_scale^2 I)`` with
+        ``numpy.random.default_rng(seed)``; the converged start with the smallest
+        ``|u*|`` is returned, evaluations and iterations are summed over starts.
+    line_search_points
+        iHLRF trial steps ``1, 1/2, 1/4, ...`` evaluated per call (default 1: fewest
+        points; larger values: fewer calls).
+
+    Returns
+    -------
+    FormResult
+        ``converged`` and ``message`` always say whether and why it stopped; non-finite
+        values of ``g`` end the iteration with ``status=3`` rather than raising.
+    """
+
+    def g_batch(u: np.ndarray, k_index: np.ndarray) -> np.ndarray:
+        return g(u)
+
+    return form_batch(
+        g_batch, 1, dim, u0=u0, method=method, tol=tol, stationarity_tol=stationarity_tol,
+        max_iterations=max_iterations, max_evaluations=max_evaluations, fd_step=fd_step,
+        fd_scheme=fd_scheme, multistart=multistart, multistart_scale=multistart_scale,
+        seed=seed, line_search_points=line_search_points,
+    )[0]

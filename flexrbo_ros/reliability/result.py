@@ -1,0 +1,211 @@
+"""Result objects of the reliability methods (paper Sect. 3, Eqs. 26-27).
+
+Both results are dataclasses in the spirit of :class:`scipy.optimize.OptimizeResult`:
+status fields (``converged``/``success``, ``status``, ``message``), a readable ``repr``
+and :meth:`to_dict` returning JSON-ready plain Python types.
+
+Conventions shared by every method (standard-normal space ``u``):
+
+- the limit state ``g(u) >= 0`` is safe, ``g(u) < 0`` is failure;
+- ``failure_probability = Phi(-beta)`` (Eq. 26), ``reliability = Phi(beta) = 1 - P_f``;
+- ``beta`` is *signed*: FORM gives ``beta = sign(g(0)) * |u*|`` with
+  ``u* = argmin |u| s.t. g(u) = 0`` (Eq. 27), so a design whose mean point already fails
+  has ``beta < 0`` and ``reliability < 0.5``; sampling gives the generalised index
+  ``beta = Phi^-1(1 - P_f)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FormResult", "SamplingResult", "to_jsonable"]
+
+
+def to_jsonable(value: Any) -> Any:
+    """Convert numpy arrays/scalars, tuples and nested containers to plain Python.
+
+    Non-finite floats (``nan``, ``inf``) become ``None`` so that the output is strict
+    JSON (``json.dumps(..., allow_nan=False)`` works). An infinite ``beta`` only occurs
+    for a sampling estimate with no failures (or no survivors); its probabilities stay
+    finite, so nothing is lost.
+    """
+    if isinstance(value, np.ndarray):
+        return [to_jsonable(v) for v in value.tolist()]
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer, int)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if value is None or isinstance(value, str):
+        return value
+    raise TypeError(f"cannot convert {type(value).__name__} to JSON")
+
+
+def _short(value: Any) -> str:
+    if isinstance(value, np.ndarray):
+        return np.array2string(value, precision=6, separator=", ", threshold=12)
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, tuple):
+        return "(" + ", ".join(_short(v) for v in value) + ")"
+    if isinstance(value, list):
+        return f"[{len(value)} entries]"
+    return repr(value)
+
+
+class _ResultMixin:
+    """repr and to_dict shared by the result dataclasses."""
+
+    @property
+    def success(self) -> bool:
+        """Alias of ``converged`` (scipy.optimize naming)."""
+        return bool(self.converged)  # type: ignore[attr-defined]
+
+    def __repr__(self) -> str:
+        names = [f.name for f in fields(self)]  # type: ignore[arg-type]
+        width = max(len(n) for n in names)
+        lines = [f"{type(self).__name__}("]
+        for n in names:
+            lines.append(f"  {n.rjust(width)}: {_short(getattr(self, n))}")
+        lines.append(")")
+        return "\n".join(lines)
+
+    def to_dict(self, history: bool = True) -> dict[str, Any]:
+        """All fields as plain Python types (lists, floats, ints, str, None).
+
+        ``history`` is a list of ``{"u": [...], "g": value}``; pass ``history=False`` to
+        leave it out (it is then an empty list).
+        """
+        out: dict[str, Any] = {}
+        for f in fields(self):  # type: ignore[arg-type]
+            v = getattr(self, f.name)
+            if f.name == "history":
+                v = [{"u": u, "g": gv} for (u, gv) in v] if history else []
+            out[f.name] = to_jsonable(v)
+        out["success"] = bool(self.converged)  # type: ignore[attr-defined]
+        return out
+
+
+@dataclass(repr=False)
+class FormResult(_ResultMixin):
+    """Outcome of :func:`flexrbo_ros.reliability.form`.
+
+    Attributes
+    ----------
+    beta
+        Signed reliability index ``sign(g(0)) * |u*|`` (Eq. 27); ``0`` when ``g(0) == 0``;
+        ``nan`` if ``g(0)`` was never obtained (budget too small, non-finite mean point).
+        If ``converged`` is False it is the value at the last iterate, for information.
+    reliability, failure_probability
+        ``Phi(beta)`` and ``Phi(-beta)`` (Eq. 26).
+    design_point
+        ``u*`` in standard-normal space (last iterate if not converged; ``None`` if no
+        iterate was evaluated). ``u* = beta * importance_factors``.
+    importance_factors
+        ``alpha = -grad g(u*) / |grad g(u*)|``: signed direction cosines with
+        ``sum(alpha**2) == 1``; ``alpha_i**2`` is the share of variable ``i`` in the
+        variance of the linearised limit state, and ``alpha_i > 0`` means that increasing
+        ``u_i`` drives towards failure.
+    evaluations
+        Number of limit-state points evaluated (rows of every call: gradient stencils,
+        line-search trials, the mean point, all multistart starts).
+    calls
+        Number of calls of ``g`` (batched evaluations) this problem took part in.
+    iterations
+        Number of FORM iterations = gradient evaluations (summed over multistart starts).
+    converged, status, message
+        ``status``: 0 converged, 1 max_iterations reached, 2 evaluation budget exhausted,
+        3 non-finite limit-state value, 4 line search failed, 5 zero gradient.
+    method
+        ``"hlrf"`` or ``"ihlrf"``.
+    g0, limit_state_value
+        ``g(0)`` (sets the sign of beta and the tolerance scale) and ``g(u*)``.
+    starts, starts_converged
+        Number of starting points run (1 + multistart) and how many of them converged.
+    history
+        ``(u, g(u))`` at every iterate of the returned start, in order.
+    """
+
+    beta: float
+    reliability: float
+    failure_probability: float
+    design_point: np.ndarray | None
+    importance_factors: np.ndarray | None
+    evaluations: int
+    iterations: int
+    converged: bool
+    message: str
+    method: str
+    status: int = 0
+    calls: int = 0
+    g0: float = float("nan")
+    limit_state_value: float = float("nan")
+    starts: int = 1
+    starts_converged: int = 0
+    history: list[tuple[np.ndarray, float]] = field(default_factory=list)
+
+
+@dataclass(repr=False)
+class SamplingResult(_ResultMixin):
+    """Outcome of :func:`monte_carlo` and :func:`importance_sampling`.
+
+    Attributes
+    ----------
+    beta
+        Generalised reliability index ``Phi^-1(reliability)`` (``+inf`` with no failure).
+    reliability, failure_probability
+        Estimates ``1 - P_f`` and ``P_f``.
+    std_error
+        Standard error of the ``P_f`` estimate (see the method for the formula).
+    ci95, reliability_ci95
+        95 % intervals ``(low, high)`` for ``P_f`` and for the reliability
+        (``reliability_ci95 = (1 - ci95[1], 1 - ci95[0])``).
+    ci_method
+        How ``ci95`` was computed: ``"wilson"`` (score interval) or ``"normal"``.
+    design_point
+        The most probable failure sample (failed sample with the smallest ``|u|``), or
+        ``None`` if no sample failed. Its norm is an upper bound on FORM's ``|u*|``.
+    importance_factors
+        Always ``None``: sampling does not estimate them (use FORM).
+    samples, failures, evaluations
+        Number of samples, of failed samples, of limit-state points (= samples).
+    iterations
+        Number of calls of ``g`` (batches).
+    converged, status, message
+        ``converged`` is False (``status`` 3) if ``g`` returned non-finite values; those
+        samples are counted as failures (conservative) and the count is in ``message``.
+    method
+        ``"mcs"`` (plain random), ``"lhs"`` or ``"is"``.
+    seed
+        The seed passed in (``None`` if not reproducible).
+    """
+
+    beta: float
+    reliability: float
+    failure_probability: float
+    design_point: np.ndarray | None
+    importance_factors: np.ndarray | None
+    evaluations: int
+    iterations: int
+    converged: bool
+    message: str
+    method: str
+    std_error: float
+    ci95: tuple[float, float]
+    reliability_ci95: tuple[float, float]
+    samples: int
+    failures: int = 0
+    ci_method: str = "wilson"
+    status: int = 0
+    seed: int | None = None
+    history: list[tuple[np.ndarray, float]] = field(default_factory=list)

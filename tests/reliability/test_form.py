@@ -1,0 +1,314 @@
+"""FORM on limit states whose answer is known independently of the code.
+
+Truths used here (derived in the comments, not printed by the code):
+
+- linear ``g = b0 - a.u``: ``beta = b0 / |a|``, ``u* = b0 a / |a|^2``;
+- ``g = exp(b0 - a.u) - 1``: same zero set as the linear one, hence the same ``beta``
+  and ``u*``, but a strongly non-linear ``g``;
+- paraboloid ``g = b - u1 - k u2^2`` (curving towards the origin): on the surface
+  ``u1 = b - k t^2``, ``|u|^2 = (b - k t^2)^2 + t^2`` is stationary at ``t = 0`` (the
+  saddle, ``|u| = b``) and, when ``2 k b > 1``, at ``t^2 = (b - 1/(2k))/k`` with
+  ``|u|^2 = b/k - 1/(4k^2)``; for ``b = 3, k = 1/2``: ``u* = (1, +-2)``, ``beta = sqrt 5``;
+- Yang (2010) cubic: ``g = x1^3 + x2^3 - 18``, ``x1 ~ N(10, 5)``, ``x2 ~ N(9.9, 5)``
+  (D. Yang, "Chaos control for numerical instability of first order reliability
+  method", Commun. Nonlinear Sci. Numer. Simul. 15 (2010) 3131-3141, example 1), for
+  which HL-RF falls into a period-2 cycle; reference ``beta = 2.2260`` from the paper,
+  checked here against scipy's SLSQP on the same minimum-distance problem.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+from scipy.stats import norm
+
+from flexrbo_ros.reliability import FormResult, form, form_batch
+
+
+class Counting:
+    """Wraps a limit state and records the number of rows of every call."""
+
+    def __init__(self, g):
+        self.g = g
+        self.rows: list[int] = []
+
+    def __call__(self, u):
+        u = np.asarray(u)
+        assert u.ndim == 2
+        self.rows.append(u.shape[0])
+        return self.g(u)
+
+    @property
+    def points(self) -> int:
+        return sum(self.rows)
+
+
+def linear(b0, a):
+    a = np.asarray(a, dtype=float)
+    return lambda u: b0 - u @ a
+
+
+def yang_cubic(u):
+    return (10.0 + 5.0 * u[:, 0]) ** 3 + (9.9 + 5.0 * u[:, 1]) ** 3 - 18.0
+
+
+def parab(u):
+    return 3.0 - u[:, 0] - 0.5 * u[:, 1] ** 2
+
+
+# ----------------------------------------------------------------------------- linear
+@pytest.mark.parametrize("method", ["hlrf", "ihlrf"])
+@pytest.mark.parametrize("fd_scheme", ["forward", "central"])
+@pytest.mark.parametrize("b0", [3.0, -1.5])
+def test_linear_exact_beta_and_design_point(method, fd_scheme, b0):
+    a = np.array([1.0, -2.0, 0.5, 3.0])
+    r = form(linear(b0, a), 4, method=method, fd_scheme=fd_scheme)
+    exact_beta = b0 / np.linalg.norm(a)
+    assert r.converged and r.status == 0, r.message
+    assert r.beta == pytest.approx(exact_beta, abs=1e-9)
+    np.testing.assert_allclose(r.design_point, b0 * a / (a @ a), atol=1e-9)
+    np.testing.assert_allclose(r.importance_factors, a / np.linalg.norm(a), atol=1e-9)
+    assert np.sum(r.importance_factors**2) == pytest.approx(1.0)
+    np.testing.assert_allclose(r.design_point, r.beta * r.importance_factors, atol=1e-9)
+    assert r.reliability == pytest.approx(norm.cdf(exact_beta), rel=1e-9)
+    assert r.failure_probability == pytest.approx(norm.sf(exact_beta), rel=1e-8)
+    assert r.g0 == b0
+    if b0 < 0:  # the mean point fails: signed beta, reliability below one half
+        assert r.beta < 0 and r.reliability < 0.5
+    # a linear limit state: one HL-RF step, then the confirming gradient
+    assert r.iterations == 2
+
+
+def test_mean_point_on_limit_state_gives_beta_zero():
+    r = form(linear(0.0, [1.0, 1.0]), 2)
+    assert r.converged and r.beta == 0.0 and r.reliability == 0.5
+    np.testing.assert_array_equal(r.design_point, [0.0, 0.0])
+    # started elsewhere it still reports the origin (the nearest point of g = 0)
+    r = form(linear(0.0, [1.0, 1.0]), 2, u0=np.array([0.3, -2.0]))
+    assert r.converged and r.beta == 0.0
+    np.testing.assert_array_equal(r.design_point, [0.0, 0.0])
+
+
+# -------------------------------------------------------------------------- nonlinear
+@pytest.mark.parametrize("method", ["hlrf", "ihlrf"])
+def test_exponential_of_linear_has_the_linear_beta(method):
+    a = np.array([1.0, -1.0, 0.5])
+    b0 = 2.0
+    r = form(lambda u: np.expm1(b0 - u @ a), 3, method=method, tol=1e-8)
+    assert r.converged, r.message
+    assert r.beta == pytest.approx(b0 / np.linalg.norm(a), abs=1e-6)
+    # forward differences bias the gradient direction by O(fd_step |a_i|) = O(1e-3)
+    np.testing.assert_allclose(r.design_point, b0 * a / (a @ a), atol=1e-3)
+    c = form(lambda u: np.expm1(b0 - u @ a), 3, method=method, tol=1e-8, fd_scheme="central")
+    assert c.converged, c.message
+    np.testing.assert_allclose(c.design_point, b0 * a / (a @ a), atol=1e-6)
+
+
+@pytest.mark.parametrize("method", ["hlrf", "ihlrf"])
+def test_paraboloid_exact_beta(method):
+    r = form(parab, 2, method=method, u0=np.array([0.0, 0.5]), tol=1e-8)
+    assert r.converged, r.message
+    assert r.beta == pytest.approx(math.sqrt(5.0), abs=1e-4)
+    np.testing.assert_allclose(r.design_point, [1.0, 2.0], atol=2e-3)
+    assert abs(r.limit_state_value) <= 1e-8 * 3.0
+
+
+def test_paraboloid_saddle_and_multistart():
+    # from the origin the iteration stays on the symmetry axis and ends on the saddle
+    # point (3, 0): stationary and on the surface, but not the minimum-distance point.
+    single = form(parab, 2)
+    assert single.converged and single.beta == pytest.approx(3.0, abs=1e-3)
+    multi = form(parab, 2, multistart=4, seed=1)
+    assert multi.converged and multi.starts == 5
+    assert multi.beta == pytest.approx(math.sqrt(5.0), abs=1e-3)
+    assert multi.evaluations > single.evaluations
+    again = form(parab, 2, multistart=4, seed=1)
+    assert again.to_dict() == multi.to_dict()
+
+
+def _slsqp_beta(g, x0):
+    res = minimize(lambda u: u @ u, x0, jac=lambda u: 2 * u, method="SLSQP",
+                   constraints=[{"type": "eq", "fun": lambda u: g(u[None, :])[0]}],
+                   options={"ftol": 1e-14, "maxiter": 500})
+    assert res.success
+    return math.sqrt(res.fun), res.x
+
+
+def test_hlrf_cycles_on_yang_cubic_but_ihlrf_converges():
+    ref_beta, ref_u = _slsqp_beta(yang_cubic, np.array([-1.0, -1.0]))
+    assert ref_beta == pytest.approx(2.2260, abs=1e-4)  # Yang (2010)
+
+    plain = form(yang_cubic, 2, method="hlrf", max_iterations=200)
+    assert not plain.converged and plain.status == 1
+    assert "maximum number of iterations" in plain.message
+    # it is a period-2 cycle, far from the design point
+    (ua, _), (ub, _), (uc, _) = plain.history[-3:]
+    np.testing.assert_allclose(ua, uc, atol=1e-6)
+    assert np.linalg.norm(ua - ub) > 0.5
+    assert abs(abs(plain.beta) - ref_beta) > 0.5
+
+    robust = form(yang_cubic, 2, tol=1e-7)
+    assert robust.converged and robust.method == "ihlrf", robust.message
+    assert robust.beta == pytest.approx(ref_beta, abs=1e-4)
+    np.testing.assert_allclose(robust.design_point, ref_u, atol=2e-3)
+    default = form(yang_cubic, 2)  # default tolerance: converged, close
+    assert default.converged and default.beta == pytest.approx(ref_beta, abs=5e-3)
+
+
+# ------------------------------------------------------------------------ bookkeeping
+@pytest.mark.parametrize("method", ["hlrf", "ihlrf"])
+@pytest.mark.parametrize("fd_scheme", ["forward", "central"])
+def test_every_point_is_counted_and_stencils_are_batched(method, fd_scheme):
+    dim = 2
+    g = Counting(yang_cubic if method == "ihlrf" else parab)
+    r = form(g, dim, method=method, fd_scheme=fd_scheme, u0=np.array([0.1, 0.2]))
+    assert r.converged, r.message
+    assert r.evaluations == g.points
+    assert r.calls == len(g.rows)
+    stencil = dim if fd_scheme == "forward" else 2 * dim
+    # first call: mean point + centre + stencil
+    assert g.rows[0] == stencil + 2
+    if method == "hlrf":
+        assert set(g.rows[1:]) == {stencil + 1}
+        assert r.iterations == len(g.rows)
+    else:  # stencils (centre known from the line search) and single line-search trials
+        assert set(g.rows[1:]) <= {stencil, 1}
+        assert r.iterations == 1 + g.rows[1:].count(stencil)
+
+
+@pytest.mark.parametrize("method", ["hlrf", "ihlrf"])
+def test_budget_is_enforced_and_reported(method):
+    free = form(yang_cubic, 2, method="ihlrf")
+    assert free.converged
+    g_used = []
+    for budget in range(0, free.evaluations + 3):
+        g = Counting(yang_cubic)
+        r = form(g, 2, method=method, max_evaluations=budget, max_iterations=50)
+        g_used.append(g.points)
+        assert g.points <= budget and r.evaluations == g.points
+        if not r.converged:
+            assert r.status in (1, 2)
+            if r.status == 2:
+                assert "budget" in r.message and "max_evaluations" in r.message
+    if method == "ihlrf":
+        assert g_used[-1] == free.evaluations
+    small = form(yang_cubic, 2, max_evaluations=10)
+    assert not small.converged and small.status == 2 and small.evaluations <= 10
+    assert math.isfinite(small.beta)  # last iterate reported for information
+    none = form(yang_cubic, 2, max_evaluations=2)  # not even one stencil
+    assert not none.converged and none.evaluations == 0 and math.isnan(none.beta)
+
+
+def test_budget_is_shared_by_multistart_starts():
+    g = Counting(parab)
+    r = form(g, 2, multistart=3, seed=0, max_evaluations=40)
+    assert g.points <= 40 and r.evaluations == g.points
+
+
+def test_non_finite_limit_state_is_reported_not_raised():
+    nan_everywhere = form(lambda u: np.full(len(u), np.nan), 3)
+    assert not nan_everywhere.converged and nan_everywhere.status == 3
+    assert "mean point" in nan_everywhere.message
+
+    def g_hole(u):  # NaN beyond u1 = 1, failure at u1 = 3
+        out = 3.0 - u[:, 0]
+        return np.where(u[:, 0] > 1.0, np.nan, out)
+
+    for method in ("hlrf", "ihlrf"):
+        r = form(g_hole, 2, method=method)
+        assert not r.converged and r.status in (3, 4), r.message
+        assert r.message
+    r = form(g_hole, 2, method="hlrf")
+    assert r.status == 3 and "non-finite" in r.message
+
+
+def test_zero_gradient_is_reported():
+    r = form(lambda u: 1.0 + np.sum(u**2, axis=1), 2)
+    assert not r.converged and r.status == 5
+
+
+def test_result_is_json_ready_and_readable():
+    r = form(linear(2.0, [1.0, 1.0]), 2)
+    d = r.to_dict()
+    json.dumps(d, allow_nan=False)
+    assert d["beta"] == pytest.approx(math.sqrt(2.0)) and d["success"] is True
+    assert isinstance(d["design_point"], list) and isinstance(d["evaluations"], int)
+    assert len(d["history"]) == r.iterations
+    assert "beta" in repr(r) and "FormResult(" in repr(r)
+    bad = form(yang_cubic, 2, max_evaluations=2).to_dict()
+    json.dumps(bad, allow_nan=False)
+    assert bad["beta"] is None and bad["converged"] is False
+
+
+def test_invalid_options_raise():
+    with pytest.raises(ValueError):
+        form(parab, 2, method="newton")
+    with pytest.raises(ValueError):
+        form(parab, 2, fd_scheme="backward")
+    with pytest.raises(ValueError):
+        form(lambda u: np.zeros(len(u) + 1), 2)
+
+
+# ------------------------------------------------------------------------------ batch
+SHIFTS = np.array([9.9, 10.0, 10.5, 8.0, 9.0, 12.0])
+
+
+def g_family(u, k_index):
+    """K limit states: Yang-type cubics with different second means (k = 0..5)."""
+    m = SHIFTS[k_index]
+    return (10.0 + 5.0 * u[:, 0]) ** 3 + (m + 5.0 * u[:, 1]) ** 3 - 18.0 - 300.0 * (k_index == 3)
+
+
+def _single(k):
+    return lambda u: g_family(u, np.full(len(u), k))
+
+
+def _same(a: FormResult, b: FormResult):
+    assert a.to_dict() == b.to_dict()
+    assert len(a.history) == len(b.history)
+    for (ua, ga), (ub, gb) in zip(a.history, b.history):
+        np.testing.assert_array_equal(ua, ub)
+        assert ga == gb
+
+
+@pytest.mark.parametrize("options", [
+    dict(method="ihlrf"),
+    dict(method="hlrf", max_iterations=30),
+    dict(method="ihlrf", fd_scheme="central", max_evaluations=45),
+    dict(method="ihlrf", multistart=2, seed=7, line_search_points=3),
+])
+def test_form_batch_equals_separate_calls(options):
+    K = len(SHIFTS)
+    calls = []
+
+    def gb(u, k_index):
+        assert u.shape == (len(k_index), 2)
+        assert np.all(np.diff(k_index) >= 0)  # problems stacked in order
+        calls.append(len(u))
+        return g_family(u, k_index)
+
+    batch = form_batch(gb, K, 2, **options)
+    assert len(batch) == K
+    separate = [form(_single(k), 2, **options) for k in range(K)]
+    for b, s in zip(batch, separate):
+        _same(b, s)
+    # one stacked call per round: as many calls as the slowest problem needed
+    assert len(calls) == max(r.calls for r in batch) < sum(r.calls for r in batch)
+    assert sum(calls) == sum(r.evaluations for r in batch)
+    if options["method"] == "ihlrf" and "max_evaluations" not in options:
+        assert all(r.converged for r in batch)
+
+
+def test_form_batch_dims_sequence_and_per_problem_start():
+    u0 = np.array([[0.0, 0.0], [0.1, -0.2], [0.0, 0.3]])
+    batch = form_batch(g_family, [2, 2, 2], u0=u0)
+    for k in range(3):
+        _same(batch[k], form(_single(k), 2, u0=u0[k]))
+    with pytest.raises(ValueError):
+        form_batch(g_family, [2, 3])
+    with pytest.raises(ValueError):
+        form_batch(g_family, 3)
