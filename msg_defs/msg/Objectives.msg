@@ -1,0 +1,18 @@
+# Objectives, constraints and diagnostics of one design. SI units (REP 103).
+# Constraints follow the g <= 0 convention: h1 <= 0 and h2 <= 0 mean feasible.
+
+Design design                # the design these values belong to
+float64 mass                 # [kg] mass of the link
+float64 actuator_power       # [W] actuator power needed for the manoeuvre
+float64 sigma_omega1         # [rad/s] standard deviation of the first natural frequency over the parameter uncertainty
+float64 reliability          # [-] probability that the design does not fail, R = 1 - P_f; NaN when not computed
+float64 beta                 # [-] reliability index (FORM), Phi(-beta) = P_f; NaN when not computed
+float64 static_tip_deflection  # [m] static tip deflection of the link under its own load
+float64 omega1               # [rad/s] first natural (angular) frequency at mean inputs
+float64 omega2               # [rad/s] second natural (angular) frequency at mean inputs
+float64 residual_vibration   # [m] residual tip vibration amplitude delta at mean inputs
+float64 h1                   # [m] deflection constraint y_t - 0.002; <= 0 feasible
+float64 h2                   # [rad/s] frequency constraint 70 - omega1; <= 0 feasible
+bool feasible                # true when every constraint holds (h1 <= 0 and h2 <= 0, and the reliability bound if computed)
+bool within_bounds           # true when the design lies inside the design-variable bounds
+uint32 model_evaluations     # [-] number of model evaluations spent on this design
