@@ -18,6 +18,7 @@ from .parameters import ManipulatorParameters, ParameterError
 from .uncertainty import Properties, UncertaintyModel
 
 FIDELITIES = ("linear", "nonlinear")
+NONLINEAR_CHUNK = 256  #: samples integrated together (time histories held in memory)
 
 
 @dataclass(frozen=True)
@@ -81,8 +82,9 @@ def tip_vibration(
     if fidelity == "nonlinear":
         from .nonlinear_response import integrate
 
-        for lo in range(0, N, chunk):
-            sl = slice(lo, min(N, lo + chunk))
+        step = min(chunk, NONLINEAR_CHUNK)  # the histories are kept: bound the memory
+        for lo in range(0, N, step):
+            sl = slice(lo, min(N, lo + step))
             sysm = build_system(designs[sl], params, None if u is None else np.asarray(u)[sl], uncertainty)
             out[sl] = integrate(sysm, **options).peak_abs_tip(t0, t1)[0]
         return out

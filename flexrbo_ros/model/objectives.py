@@ -1,0 +1,167 @@
+"""The paper's objectives and constraints (Table 1), batched over designs.
+
+- f1 ``actuator_power`` ``Pot = max_t tau(t) phi_dot(t)`` [W] on the nominal model (D7).
+- f2 ``mass`` ``m = rho L b h + 2 I_m1 / r_m1^2 + m_p1`` [kg] (D2).
+- f3 ``sigma_omega1`` standard deviation of omega_1 [rad/s] over the uncertain inputs:
+  sample-based from ``n_s`` Latin-hypercube samples (the paper uses n_s = 100), or a
+  first-order estimate ``|d omega_1 / d u|`` at the mean (``sigma_method="first-order"``).
+- f5 ``static_tip_deflection`` ``y_t = f_t L^3 / (3 E I)`` [m] (D3).
+- f6 ``omega1`` first non-zero natural frequency [rad/s] with a free hub (D4); ``omega2``.
+- h1 ``= y_t - y^(u)`` [m], h2 ``= omega^(l) - omega_1`` [rad/s]: feasible when <= 0.
+- g1 ``residual_vibration`` ``delta`` [m] at the mean inputs (D8).
+
+The same ``n_s`` samples (one seed) are used for every design: common random numbers,
+so ``sigma_omega1`` is a smooth function of the design for the optimiser.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from . import manoeuvre as mv
+from .dynamics import build_system, linear_response
+from .modal import modes
+from .parameters import ManipulatorParameters, ParameterError, validate_designs, within_bounds
+from .section import area, second_moment
+from .uncertainty import UncertaintyModel, standard_normal_samples
+
+SIGMA_METHODS = ("samples", "first-order")
+POWER_POINTS = 401  #: time samples over the slew for the peak power
+
+
+@dataclass(frozen=True)
+class Objectives:
+    """Table 1 quantities of K designs, (K,) arrays in SI units (see the module doc)."""
+
+    designs: np.ndarray  #: (K, 3) [I_m1 kg m^2, h m, b m]
+    mass: np.ndarray
+    actuator_power: np.ndarray
+    sigma_omega1: np.ndarray
+    static_tip_deflection: np.ndarray
+    omega1: np.ndarray
+    omega2: np.ndarray
+    residual_vibration: np.ndarray
+    h1: np.ndarray
+    h2: np.ndarray
+    feasible: np.ndarray
+    within_bounds: np.ndarray
+
+    def record(self, k: int) -> dict:
+        """Design k as a plain dict (JSON-ready), constraints under ``constraints``."""
+        out = {"design": [float(v) for v in self.designs[k]]}
+        for f in fields(self):
+            if f.name in ("designs", "h1", "h2"):
+                continue
+            v = getattr(self, f.name)[k]
+            out[f.name] = bool(v) if v.dtype == bool else float(v)
+        out["constraints"] = {"h1": float(self.h1[k]), "h2": float(self.h2[k])}
+        return out
+
+    def records(self) -> list[dict]:
+        return [self.record(k) for k in range(len(self.mass))]
+
+
+def mass(designs, params: ManipulatorParameters) -> np.ndarray:
+    """f2, D2: link + hub (solid cylinder of radius r_m1) + tip mass [kg], (K,)."""
+    I_m, h, b = validate_designs(designs).T
+    return (
+        params.material.density * params.link.length * area(h, b)
+        + 2.0 * I_m / params.hub.radius**2
+        + params.tip.mass
+    )
+
+
+def static_tip_deflection(designs, params: ManipulatorParameters) -> np.ndarray:
+    """f5, D3: cantilever tip deflection under f_t, ``f_t L^3 / (3 E I)`` [m], (K,)."""
+    _, h, b = validate_designs(designs).T
+    ei = params.material.youngs_modulus * second_moment(h, b, params.link.section)
+    return params.limits.tip_force * params.link.length**3 / (3.0 * ei)
+
+
+def natural_frequencies(designs, params: ManipulatorParameters, u=None, *, uncertainty="lumped", hub="free", n=2):
+    """The first ``n`` non-zero natural frequencies [rad/s], (K, n) (D4)."""
+    system = build_system(validate_designs(designs), params, u, uncertainty)
+    md = modes(system.matrices, hub)
+    return md.omega_elastic[:, :n]
+
+
+def actuator_power(designs, params: ManipulatorParameters, system=None, response=None) -> np.ndarray:
+    """f1: ``max_t tau(t) phi_dot(t)`` [W] over the slew, nominal linear model, (K,)."""
+    system = system or build_system(validate_designs(designs), params)
+    response = response or linear_response(system)
+    man = params.manoeuvre
+    t = np.linspace(0.0, man.duration, POWER_POINTS)
+    tau = mv.torque(man, t, system.torque_scale)
+    phid = response.evaluate(t, hub=True)["phid"]
+    return np.max(tau * phid, axis=1)
+
+
+def sigma_omega1(
+    designs,
+    params: ManipulatorParameters,
+    *,
+    n_samples: int = 100,
+    seed: int = 0,
+    uncertainty: str = "lumped",
+    method: str = "samples",
+) -> np.ndarray:
+    """f3: standard deviation of omega_1 [rad/s] over x_u, (K,).
+
+    ``samples``: sample standard deviation (ddof=1) over ``n_samples`` LHS points, the
+    same points for every design. ``first-order``: ``|grad_u omega_1|`` at u = 0 by
+    central differences (exact for a linear response, cheap)."""
+    if method not in SIGMA_METHODS:
+        raise ParameterError(f"sigma method must be one of {SIGMA_METHODS}, got {method!r}")
+    x = validate_designs(designs)
+    K = x.shape[0]
+    dim = UncertaintyModel(params, uncertainty).dim
+    if method == "samples":
+        if not isinstance(n_samples, (int, np.integer)) or n_samples < 2:
+            raise ParameterError(f"n_s must be an integer >= 2, got {n_samples!r}")
+        u = standard_normal_samples(int(n_samples), dim, seed)
+        w = natural_frequencies(np.repeat(x, len(u), axis=0), params, np.tile(u, (K, 1)), uncertainty=uncertainty, n=1)
+        return w.reshape(K, len(u)).std(axis=1, ddof=1)
+    step = 1e-3
+    u = np.concatenate([step * np.eye(dim), -step * np.eye(dim)])
+    w = natural_frequencies(np.repeat(x, len(u), axis=0), params, np.tile(u, (K, 1)), uncertainty=uncertainty, n=1)
+    w = w.reshape(K, 2, dim)
+    grad = (w[:, 0] - w[:, 1]) / (2 * step)
+    return np.linalg.norm(grad, axis=1)
+
+
+def evaluate(
+    designs,
+    params: ManipulatorParameters | None = None,
+    *,
+    sigma_samples: int = 100,
+    seed: int = 0,
+    uncertainty: str = "lumped",
+    sigma_method: str = "samples",
+) -> Objectives:
+    """Every Table 1 quantity (but the reliability) of K designs (K, 3) in one batch."""
+    params = params or ManipulatorParameters()
+    x = validate_designs(designs)
+    system = build_system(x, params)
+    md = modes(system.matrices, "free")
+    response = linear_response(system, md)
+    w = md.omega_elastic
+    t0, t1 = mv.window(params.manoeuvre)
+    y_t = static_tip_deflection(x, params)
+    h1 = y_t - params.limits.static_deflection
+    h2 = params.limits.min_frequency - w[:, 0]
+    return Objectives(
+        designs=x,
+        mass=mass(x, params),
+        actuator_power=actuator_power(x, params, system, response),
+        sigma_omega1=sigma_omega1(x, params, n_samples=sigma_samples, seed=seed, uncertainty=uncertainty, method=sigma_method),
+        static_tip_deflection=y_t,
+        omega1=w[:, 0].copy(),
+        omega2=w[:, 1].copy(),
+        residual_vibration=response.peak_abs_tip(t0, t1)[0],
+        h1=h1,
+        h2=h2,
+        feasible=(h1 <= 0) & (h2 <= 0),
+        within_bounds=within_bounds(x),
+    )
