@@ -242,7 +242,7 @@ class LinearResponse:
 
         1. A grid of ``points_per_period`` points per period of the fastest first mode,
            summing the first ``search_modes`` elastic modes, brackets the ``candidates``
-           largest local peaks of each sample.
+           highest local maxima of each sample.
         2. Each bracket (two grid cells) is scanned with ``local_points`` exact evaluations
            (all modes), and the best point is polished by Newton steps on ``u' = 0``,
            kept inside its sub-cell. The window ends are candidates too.
@@ -265,12 +265,21 @@ class LinearResponse:
             rows = slice(lo, hi)
             R = hi - lo
             a = np.abs(self._tip_grid(grid, rows, search_modes))
-            idx = np.empty((R, k), dtype=np.intp)
-            ar = np.arange(R)
-            for c in range(k):  # the k largest values, each suppressing its neighbours
-                idx[:, c] = np.argmax(a, axis=1)
-                for off in (-1, 0, 1):
-                    a[ar, np.clip(idx[:, c] + off, 0, n - 1)] = -1.0
+            # the k highest local maxima of the coarse grid (distinct peaks, not k points
+            # of one broad peak), ranked by the vertex of the parabola through each one
+            # and its neighbours (nearly equal peaks are common: accelerating and braking
+            # phases of a symmetric slew); the window ends count as local maxima
+            is_peak = np.ones_like(a, dtype=bool)
+            is_peak[:, 1:] &= a[:, 1:] >= a[:, :-1]
+            is_peak[:, :-1] &= a[:, :-1] >= a[:, 1:]
+            vertex = a.copy()
+            left, mid, right = a[:, :-2], a[:, 1:-1], a[:, 2:]
+            curv = 2 * mid - left - right
+            with np.errstate(divide="ignore", invalid="ignore"):
+                bump = np.where(curv > 0, (right - left) ** 2 / (8 * curv), 0.0)
+            vertex[:, 1:-1] += np.minimum(bump, np.abs(right - left))
+            vertex = np.where(is_peak, vertex, -1.0)
+            idx = np.argpartition(vertex, n - k, axis=1)[:, n - k :]
             # local exact scan around every candidate: (R, k * local_points)
             t = np.clip(grid[idx][:, :, None] + offsets, t_start, t_end).reshape(R, -1)
             val = np.abs(self._tip_at(t, rows, derivatives=False)["u"])

@@ -1,0 +1,97 @@
+"""Nonlinear integrator (Eq. 9): energy conservation, work balance, agreement with the
+exact linear modal solution."""
+
+import numpy as np
+import pytest
+
+from flexrbo_ros.model import manoeuvre as mv
+from flexrbo_ros.model.dynamics import build_system, linear_response, tip_vibration
+from flexrbo_ros.model.modal import modes
+from flexrbo_ros.model.nonlinear_response import MidpointIntegrator, integrate
+from flexrbo_ros.model.parameters import ManipulatorParameters
+from flexrbo_ros.model.uncertainty import standard_normal_samples
+
+PARAMS = ManipulatorParameters()
+DESIGNS = np.array([[2e-5, 0.0025, 0.029], [5e-6, 0.001, 0.025], [5e-5, 0.002, 0.027]])
+
+
+def test_free_vibration_conserves_energy_over_manoeuvre_and_window():
+    system = build_system(DESIGNS, PARAMS)
+    md = modes(system.matrices)
+    integ = MidpointIntegrator(system, 2.5e-4)
+    q, v = integ.zeros()
+    v[:, 0] = 2.0  # spinning hub (centrifugal and Coriolis terms active)
+    shape = md.shapes[:, :, 1] + 0.3 * md.shapes[:, :, 2]
+    q += 2e-3 * shape / np.abs(shape[:, [system.matrices.mesh.tip_index]])
+    e0 = integ.energy(q, v)
+    n = int(round(sum(mv.window(PARAMS.manoeuvre)) / integ.dt))
+    drift = 0.0
+    for _ in range(n):
+        q, v = integ.step(q, v, np.zeros(len(DESIGNS)))
+        drift = max(drift, np.max(np.abs(integ.energy(q, v) / e0 - 1)))
+    assert drift < 1e-3
+
+
+def test_energy_equals_work_of_the_torque_during_the_slew():
+    """Work-energy balance: E(t) = sum tau (phi_{k+1} - phi_k) from rest (D6 terms on)."""
+    system = build_system(DESIGNS, PARAMS)
+    integ = MidpointIntegrator(system, 2.5e-4)
+    t_mid = (np.arange(int(round(PARAMS.manoeuvre.duration / integ.dt))) + 0.5) * integ.dt
+    tau = mv.torque(PARAMS.manoeuvre, t_mid, system.torque_scale)
+    q, v = integ.zeros()
+    work = np.zeros(len(DESIGNS))
+    for k in range(len(t_mid)):
+        q1, v = integ.step(q, v, tau[:, k])
+        work += tau[:, k] * (q1[:, 0] - q[:, 0])
+        q = q1
+    energy = integ.energy(q, v)
+    assert np.all(work > 0)
+    np.testing.assert_allclose(energy, work, rtol=1e-3)
+
+
+def test_nonlinear_delta_agrees_with_exact_linear_within_one_percent():
+    u = standard_normal_samples(20, 3, seed=3)
+    x = np.repeat(DESIGNS, len(u), axis=0)
+    uu = np.tile(u, (len(DESIGNS), 1))
+    lin = tip_vibration(x, PARAMS, uu, fidelity="linear")
+    nl = tip_vibration(x, PARAMS, uu, fidelity="nonlinear")
+    np.testing.assert_allclose(nl, lin, rtol=1e-2)
+
+
+def test_linearised_integration_converges_to_the_exact_modal_solution():
+    system = build_system(DESIGNS[:1], PARAMS)
+    exact = linear_response(system)
+    errors = []
+    for dt in (1e-3, 5e-4, 2.5e-4, 1.25e-4):
+        r = integrate(system, dt=dt, t_end=0.3, nonlinear=False)
+        ref = exact.evaluate(r.t)["u"]
+        errors.append(np.max(np.abs(r.u - ref)) / np.max(np.abs(ref)))
+    errors = np.array(errors)
+    assert np.all(np.diff(errors) < 0)
+    assert errors[1] / errors[0] < 0.45  # second order while the stepped modes are resolved
+    assert errors[-1] < 2e-3
+
+
+def test_refined_peak_matches_a_dense_scan_of_the_exact_response():
+    rng = np.random.default_rng(0)
+    designs = np.column_stack([rng.uniform(5e-6, 5e-5, 40), rng.uniform(1e-3, 3e-3, 40), rng.uniform(0.025, 0.03, 40)])
+    system = build_system(designs, PARAMS, standard_normal_samples(40, 3, seed=1))
+    resp = linear_response(system)
+    t0, t1 = mv.window(PARAMS.manoeuvre)
+    delta, t_peak = resp.peak_abs_tip(t0, t1)
+    t = np.linspace(t0, t1, 300001)  # 5 us: ~12 points per period of the highest FE mode
+    u = np.abs(resp.evaluate(t)["u"])
+    brute = np.max(u, axis=1)
+    # the search refines the peak of the resolved modes; the highest FE modes add a ripple
+    # of ~1e-5 relative that it does not chase
+    np.testing.assert_allclose(delta, brute, rtol=1e-4)
+    np.testing.assert_allclose(t_peak, t[np.argmax(u, axis=1)], atol=5e-4)
+    # the coarse grid alone (what the refinement improves on) is much worse
+    coarse = np.max(u[:, ::2000], axis=1)
+    assert np.max(np.abs(coarse / brute - 1)) > 10 * np.max(np.abs(delta / brute - 1))
+
+
+def test_bad_time_step_is_a_clear_error():
+    system = build_system(DESIGNS[:1], PARAMS)
+    with pytest.raises(ValueError, match="time step"):
+        MidpointIntegrator(system, -1.0)
