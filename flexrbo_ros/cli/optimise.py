@@ -1,0 +1,166 @@
+"""``flexrbo optimise``: a Table 3 problem solved in-process (GA / NSGA-II, paper settings).
+
+Examples::
+
+    flexrbo optimise --problem II-d --out runs/II-d
+    flexrbo optimise --problem I-b --min-reliability 0.33 --json
+    flexrbo optimise --problem III-g --min-reliability 0 0.33 0.66 --out runs/III-g
+    flexrbo optimise --problem II-d --out runs/II-d --resume     # continue after Ctrl-C
+
+With ``--out DIR``: ``result.json``, ``solutions.csv``, ``history.csv`` (hypervolume per
+generation), ``front.png``, ``hypervolume.png`` and ``checkpoint.pkl`` (rewritten
+atomically after every generation; ``--resume`` continues from it and ends with
+exactly the result of an uninterrupted run). Several ``--min-reliability`` values run
+one after the other, each into ``DIR/R<value>/``, plus the combined plot
+``DIR/fronts.png`` (type III, Fig. 10 style) or ``DIR/optima.png`` (type I).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from flexrbo_ros.cli.common import CLIError, add_model_arguments, model_parameters, print_json
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--problem", required=True, metavar="NAME",
+                        help="Table 3 problem: I-a, I-b, I-c (GA), II-d, II-e, II-f, III-g, III-h (NSGA-II)")
+    parser.add_argument("--min-reliability", type=float, nargs="+", default=None, metavar="R",
+                        help="reliability bound R(l) of types I and III (default 0); several values run "
+                        "one after the other (paper: 0 0.33 0.66 1)")
+    parser.add_argument("--population", type=int, default=45, help="population size (default 45, the paper's)")
+    parser.add_argument("--generations", type=int, default=100,
+                        help="generations, the initial population counting as the first (default 100)")
+    parser.add_argument("--seed", type=int, default=1, help="seed of the optimiser's random generator (default 1)")
+    parser.add_argument("--method", default="form", choices=["form", "mcs", "lhs", "is"],
+                        help="reliability method (default form; mcs/lhs sample --samples points per design)")
+    parser.add_argument("--samples", type=int, default=None,
+                        help="samples per design of the sampling methods (default: the library's)")
+    parser.add_argument("--reliability-seed", type=int, default=0,
+                        help="seed of the reliability samples, common to all designs (default 0)")
+    parser.add_argument("--uncertainty", default="lumped", choices=["lumped", "field"],
+                        help="uncertainty model: lumped random variables (D9) or KL fields (D10)")
+    parser.add_argument("--fidelity", default="linear", choices=["linear", "nonlinear"],
+                        help="model of the vibration limit state (default linear, exact modal)")
+    parser.add_argument("--crossover-prob", type=float, default=0.8, help="SBX crossover probability (default 0.8)")
+    parser.add_argument("--out", metavar="DIR", help="write result.json, solutions.csv, history.csv, "
+                        "plots and the per-generation checkpoint into DIR")
+    parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pkl (needs --out)")
+    parser.add_argument("--json", action="store_true", help="print the result JSON on stdout")
+    parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+    add_model_arguments(parser)
+
+
+class ProgressBar:
+    """One self-overwriting line on stderr when it is a terminal; silent otherwise."""
+
+    def __init__(self, label: str, stream=None, width: int = 24):
+        self.stream = stream or sys.stderr
+        self.enabled = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.label = label
+        self.width = width
+
+    def __call__(self, rec) -> None:
+        if not self.enabled:
+            return
+        done = int(self.width * rec.generation / max(1, rec.generations))
+        best = f" best {rec.best[0]:.5g}" if rec.best else f" nd {rec.n_nondominated:2d} HV {rec.hypervolume:.4f}"
+        eta = rec.elapsed_s / max(1, rec.generation) * (rec.generations - rec.generation)
+        self.stream.write(f"\r{self.label} [{'#' * done}{'.' * (self.width - done)}] gen {rec.generation}/"
+                          f"{rec.generations} evals {rec.evaluations}{best} {rec.elapsed_s:.1f}s eta {eta:.0f}s ")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _summary(result) -> str:
+    spec = result.problem
+    head = (f"{spec.label}: {result.status}, {len(result.solutions)} solution(s), {result.evaluations} designs, "
+            f"{result.model_runs} model runs, {result.elapsed_s:.1f} s, hypervolume {result.hypervolume:.4f}")
+    lines = [head]
+    show = result.solutions if len(result.solutions) <= 6 else result.solutions[:: max(1, len(result.solutions) // 6)]
+    for s in show:
+        d = s["design"]
+        objs = ", ".join(f"{q}={s[q]:.5g}" for q in spec.objectives)
+        extra = "" if "reliability" in spec.objectives else f", reliability={s['reliability']:.4g}"
+        lines.append(f"  x_d=[{d[0]:.4e} {d[1]:.5f} {d[2]:.5f}]  {objs}{extra}{'' if s['feasible'] else '  (infeasible)'}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
+    from flexrbo_ros.optimisation.evaluation import EvaluationSettings
+    from flexrbo_ros.optimisation.output import (checkpoint_path, plot_fronts_by_bound, result_json,
+                                                 write_outputs)
+    from flexrbo_ros.optimisation.problems import problem_spec
+
+    spec = problem_spec(args.problem)
+    bounds = args.min_reliability if args.min_reliability is not None else [0.0]
+    specs = [spec.with_min_reliability(r) for r in bounds]
+    if args.resume and not args.out:
+        raise CLIError("--resume needs --out DIR (the checkpoint lives there)")
+    params = model_parameters(args)
+    settings = OptimiserSettings(population=args.population, generations=args.generations, seed=args.seed,
+                                 crossover_prob=args.crossover_prob)
+    evaluation = EvaluationSettings(method=args.method, samples=args.samples, seed=args.reliability_seed,
+                                    uncertainty=args.uncertainty, fidelity=args.fidelity)
+    out = Path(args.out) if args.out else None
+    results = []
+    for s in specs:
+        folder = None
+        if out is not None:
+            folder = out if len(specs) == 1 else out / f"R{s.min_reliability:g}"
+            folder.mkdir(parents=True, exist_ok=True)
+        ckpt = checkpoint_path(folder) if folder is not None else None
+        if args.resume and ckpt is not None and not ckpt.exists():
+            print(f"flexrbo: no checkpoint in {folder}; starting {s.label} afresh", file=sys.stderr)
+        bar = ProgressBar(s.label)
+        try:
+            res = optimise(s, params=params, evaluation=evaluation, settings=settings, checkpoint=ckpt,
+                           resume=args.resume, progress=bar)
+        finally:
+            bar.close()
+        results.append(res)
+        if folder is not None:
+            write_outputs(res, folder, plots=not args.no_plots)
+        if not args.json:
+            print(_summary(res))
+    if out is not None and len(results) > 1 and not args.no_plots:
+        if spec.rbo_type == "III":
+            plot_fronts_by_bound(results, out / "fronts.png")
+        elif spec.rbo_type == "I":
+            _plot_optima(results, out / "optima.png")
+    if args.json:
+        print_json(result_json(results[0]) if len(results) == 1 else [result_json(r) for r in results])
+    return 0
+
+
+def _plot_optima(results, path) -> None:
+    """Type I optima against their bound R(l) (objective over reliability)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    from flexrbo_ros.optimisation.atomic import atomic_write_bytes
+    from flexrbo_ros.optimisation.output import _png
+    from flexrbo_ros.optimisation.problems import QUANTITIES
+
+    q = results[0].problem.objectives[0]
+    fig, ax = plt.subplots(figsize=(5.0, 3.8))
+    for k, r in enumerate(results):
+        for s in r.solutions:
+            ax.plot(s["reliability"], s[q], "*^sD"[k % 4], ms=10, color=f"C{k + 1}",
+                    label=f"R(l)={r.problem.min_reliability:g}")
+    ax.set_xlabel(QUANTITIES["reliability"][2])
+    ax.set_ylabel(QUANTITIES[q][2])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    atomic_write_bytes(path, _png(fig))
+    plt.close(fig)

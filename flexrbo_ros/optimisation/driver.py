@@ -1,0 +1,480 @@
+"""The optimisation driver: GA / NSGA-II over a Table 3 problem, generation by generation.
+
+Algorithms and operators (paper Sect. 4: "population size 45, 100 generations,
+tournament selection strategy, crossover rate 0.8"); every choice is a field of
+:class:`OptimiserSettings`:
+
+- Type I: pymoo's ``GA`` (single objective, elitist (mu + lambda) survival on
+  (constraint violation, objective)). Type II and III: ``NSGA2`` (Deb et al. 2002,
+  the paper's [37]): rank-and-crowding survival with Deb's constraint domination.
+- Initial population: uniform random in the design box (paper step (i)).
+- Selection: binary tournament (``pressure=2``): GA compares constraint violation, then
+  the objective; NSGA-II compares violation, then Pareto dominance, then crowding.
+- Crossover: simulated binary crossover (SBX), applied to a mating with probability
+  ``crossover_prob = 0.8`` (the paper's crossover rate), distribution index
+  ``crossover_eta = 15`` (pymoo's default), each variable exchanged with probability 0.5.
+- Mutation: polynomial mutation (PM) of every offspring, each variable with probability
+  ``1 / n_var`` (Deb's usual choice), distribution index ``mutation_eta = 20``.
+- ``pop_size`` offspring per generation; duplicates eliminated (pymoo default).
+- 100 generations counts the initial population as the first (pymoo's ``n_gen``), so a
+  paper-scale run evaluates 45 x 100 designs.
+- The paper's "Pareto fraction 0.35" and "migration factor 0.1" are MATLAB
+  ``gamultiobj`` settings with no NSGA-II meaning (model-decisions.md); not used.
+
+Randomness: pymoo 0.6.2 draws every random number from ``algorithm.random_state``, a
+``numpy.random.Generator`` seeded once in ``setup(seed=...)`` and passed to sampling,
+selection, crossover, mutation and survival. The checkpoint pickles the whole
+algorithm (population, generation counter, termination, that Generator with its exact
+bit-generator state); the problem (which holds the evaluator, possibly a ROS client)
+is left out by ``persistent_id`` and reattached on load. So a resumed run replays
+exactly the random stream of an uninterrupted one, and since the evaluator is a
+deterministic function of the design, it ends with exactly the same result.
+
+Hypervolume: of the feasible non-dominated objective vectors of each generation, after
+normalising F with fixed ideal/nadir points (see :func:`objective_bounds`), with
+reference point 1.1 in every normalised objective (pymoo's ``HV``; one objective: the
+length ``1.1 - f``). Fixed bounds make it comparable across generations and runs.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import pickle
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from pymoo.algorithms.moo.nsga2 import NSGA2, binary_tournament
+from pymoo.algorithms.soo.nonconvex.ga import GA, comp_by_cv_and_fitness
+from pymoo.indicators.hv import HV
+from pymoo.operators.crossover.sbx import SBX
+from pymoo.operators.mutation.pm import PM
+from pymoo.operators.sampling.rnd import FloatRandomSampling
+from pymoo.operators.selection.tournament import TournamentSelection
+from pymoo.termination import get_termination
+
+from flexrbo_ros.model.parameters import ManipulatorParameters
+
+from .atomic import atomic_write_bytes
+from .evaluation import EvaluationSettings, InProcessEvaluator
+from .problems import REPORTED, Evaluator, ProblemSpec, RBDOProblem, check_quantities, constraint_values, problem_spec, to_design
+
+CHECKPOINT_FORMAT = 1
+HV_REFERENCE = 1.1  #: reference point of the hypervolume in every normalised objective
+
+
+def _int(name: str, v: Any, lo: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+        raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+    return int(v)
+
+
+def _real(name: str, v: Any, lo: float, hi: float, lo_open: bool = False) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {v!r}") from None
+    if not math.isfinite(f) or f > hi or f < lo or (lo_open and f == lo):
+        raise ValueError(f"{name} must be in {'(' if lo_open else '['}{lo}, {hi}], got {v!r}")
+    return f
+
+
+@dataclass(frozen=True)
+class OptimiserSettings:
+    """Paper settings by default (Sect. 4); see the module doc for each operator."""
+
+    population: int = 45
+    generations: int = 100
+    seed: int = 1
+    crossover_prob: float = 0.8
+    crossover_eta: float = 15.0
+    mutation_eta: float = 20.0
+    tournament_size: int = 2
+
+    def __post_init__(self) -> None:
+        _int("population", self.population, 4)
+        _int("generations", self.generations, 1)
+        _int("seed", self.seed, 0)
+        _int("tournament size", self.tournament_size, 2)
+        _real("crossover probability", self.crossover_prob, 0.0, 1.0)
+        _real("crossover eta", self.crossover_eta, 0.0, 1e3, lo_open=True)
+        _real("mutation eta", self.mutation_eta, 0.0, 1e3, lo_open=True)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _ga_tournament(pop, P, random_state=None, **kwargs):
+    """pymoo's GA tournament (violation, then objective; random on ties). A module-level
+    function so that the algorithm pickles (pymoo's is wrapped by a local decorator)."""
+    return comp_by_cv_and_fitness(pop, P, random_state=random_state, **kwargs)
+
+
+def make_algorithm(spec: ProblemSpec, settings: OptimiserSettings):
+    """GA (type I) or NSGA-II (types II, III) with the documented operators."""
+
+    common = dict(
+        pop_size=settings.population,
+        sampling=FloatRandomSampling(),
+        crossover=SBX(prob=settings.crossover_prob, eta=settings.crossover_eta, prob_var=0.5),
+        mutation=PM(prob=1.0, eta=settings.mutation_eta),  # per variable: 1 / n_var
+        eliminate_duplicates=True,
+    )
+    if spec.n_obj == 1:
+        sel = TournamentSelection(func_comp=_ga_tournament, pressure=settings.tournament_size)
+        return GA(selection=sel, **common)
+    if settings.tournament_size != 2:
+        raise ValueError("NSGA-II's tournament is binary (tournament size 2)")
+    return NSGA2(selection=TournamentSelection(func_comp=binary_tournament), **common)
+
+
+def objective_bounds(spec: ProblemSpec, params: ManipulatorParameters, settings: EvaluationSettings,
+                     n: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """Fixed ideal and nadir points of pymoo's F for the hypervolume normalisation.
+
+    Reliability spans [0, 1]. Every other objective is a cheap nominal quantity: its
+    range over an ``n^3`` grid of the design box (in-process, no reliability)."""
+    ideal, nadir = [], []
+    grid = None
+    for q, s in zip(spec.objectives, spec.signs):
+        if q == "reliability":
+            lo, hi = 0.0, 1.0
+        else:
+            if grid is None:
+                z = np.linspace(0.0, 1.0, n)
+                grid = to_design(np.stack(np.meshgrid(z, z, z, indexing="ij"), -1).reshape(-1, 3))
+            from .evaluation import evaluate_population
+
+            v = evaluate_population(grid, [q], params, settings)[q]
+            lo, hi = float(v.min()), float(v.max())
+        a, b = sorted((s * lo, s * hi))
+        ideal.append(a)
+        nadir.append(b if b > a else a + 1.0)
+    return np.array(ideal), np.array(nadir)
+
+
+def hypervolume(F: np.ndarray, ideal: np.ndarray, nadir: np.ndarray) -> float:
+    """Hypervolume of F (n, M) normalised by ideal/nadir, reference 1.1 per objective."""
+    F = np.atleast_2d(np.asarray(F, float))
+    if F.size == 0:
+        return 0.0
+    if F.shape[1] == 1:
+        f = (F[:, 0].min() - ideal[0]) / (nadir[0] - ideal[0])
+        return float(max(0.0, HV_REFERENCE - f))
+    ind = HV(ref_point=np.full(F.shape[1], HV_REFERENCE), ideal=ideal, nadir=nadir, norm_ref_point=False)
+    return float(ind(F))
+
+
+@dataclass(frozen=True)
+class GenerationRecord:
+    """Progress of one generation (also the ROS action's feedback)."""
+
+    generation: int  #: completed generations (1 = the initial population)
+    generations: int  #: total of the run
+    evaluations: int  #: designs evaluated so far
+    model_runs: int  #: limit-state model runs of the reliability analyses so far
+    n_nondominated: int  #: feasible non-dominated designs (type I: 1 when feasible)
+    hypervolume: float
+    best: tuple  #: type I: best objective (natural sign); else ()
+    elapsed_s: float  #: wall time of the run so far (over resumes)
+    evaluation_s: float  #: this generation: time in the evaluator
+    overhead_s: float  #: this generation: time in pymoo and the driver (incl. checkpoint)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["best"] = list(self.best)
+        return d
+
+
+@dataclass
+class OptimisationResult:
+    """A finished (or cancelled) run; :meth:`to_dict` is the issue's result JSON."""
+
+    problem: ProblemSpec
+    settings: OptimiserSettings
+    evaluation: EvaluationSettings
+    designs: np.ndarray  #: (n, 3) final solutions [I_m1, h, b]
+    F: np.ndarray  #: (n, M) pymoo objectives (maximised ones negated)
+    CV: np.ndarray  #: (n,) pymoo constraint violation
+    solutions: list[dict]
+    history: list[GenerationRecord]
+    evaluations: int
+    model_runs: int
+    elapsed_s: float
+    status: str  #: "completed" or "cancelled"
+    ideal: np.ndarray
+    nadir: np.ndarray
+    resumed: bool = False
+    params: dict = field(default_factory=dict)
+
+    @property
+    def feasible(self) -> bool:
+        return bool(len(self.CV)) and bool(np.all(self.CV <= 0))
+
+    @property
+    def hypervolume(self) -> float:
+        return self.history[-1].hypervolume if self.history else 0.0
+
+    def to_dict(self) -> dict:
+        return {
+            "problem": self.problem.to_dict(),
+            "settings": {
+                "optimiser": self.settings.to_dict(),
+                "algorithm": "GA" if self.problem.n_obj == 1 else "NSGA-II",
+                "evaluation": self.evaluation.to_dict(),
+                "hypervolume_normalisation": {"ideal": self.ideal.tolist(), "nadir": self.nadir.tolist(),
+                                              "reference": HV_REFERENCE, "space": "pymoo F (maximised objectives negated)"},
+            },
+            "status": self.status,
+            "feasible": self.feasible,
+            "solutions": self.solutions,
+            "evaluations": self.evaluations,
+            "model_runs": self.model_runs,
+            "elapsed_s": self.elapsed_s,
+            "resumed": self.resumed,
+            "hypervolume": [r.hypervolume for r in self.history],
+            "history": [r.to_dict() for r in self.history],
+            "parameters": self.params,
+        }
+
+
+# --------------------------------------------------------------------------- checkpoint
+
+class _Pickler(pickle.Pickler):
+    def __init__(self, f, problem):
+        super().__init__(f, protocol=pickle.HIGHEST_PROTOCOL)
+        self._problem = problem
+
+    def persistent_id(self, o):
+        return "problem" if o is self._problem else None
+
+
+class _Unpickler(pickle.Unpickler):
+    def __init__(self, f, problem):
+        super().__init__(f)
+        self._problem = problem
+
+    def persistent_load(self, pid):
+        if pid != "problem":
+            raise pickle.UnpicklingError(f"unknown persistent id {pid!r}")
+        return self._problem
+
+
+def save_checkpoint(path: Path, state: dict, problem: RBDOProblem) -> None:
+    """Pickle ``state`` (with the algorithm; the problem left out) atomically to ``path``."""
+    buf = io.BytesIO()
+    _Pickler(buf, problem).dump(state)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def load_checkpoint(path: Path, problem: RBDOProblem) -> dict:
+    """Load a checkpoint written by :func:`save_checkpoint`, reattaching ``problem``."""
+    try:
+        with open(path, "rb") as f:
+            state = _Unpickler(f, problem).load()
+    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError) as exc:
+        raise ValueError(f"cannot read checkpoint {path}: {exc}") from None
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{path} is not a flexrbo optimisation checkpoint (format {CHECKPOINT_FORMAT})")
+    return state
+
+
+def _run_key(spec, settings, evaluation, params) -> dict:
+    return {"problem": spec.to_dict(), "optimiser": settings.to_dict(), "evaluation": evaluation.to_dict(),
+            "parameters": params.to_dict()}
+
+
+def _key_difference(a: dict, b: dict) -> list[str]:
+    out = []
+    for group in sorted(set(a) | set(b)):
+        ga, gb = a.get(group, {}), b.get(group, {})
+        if isinstance(ga, dict) and isinstance(gb, dict):
+            out += [f"{group}.{k}" for k in sorted(set(ga) | set(gb)) if ga.get(k) != gb.get(k)]
+        elif ga != gb:
+            out.append(group)
+    return out
+
+
+# --------------------------------------------------------------------------- driver
+
+def _front(algorithm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Z, F, CV) of the algorithm's current optimum (feasible non-dominated or the
+    least infeasible)."""
+    opt = algorithm.opt
+    if opt is None or len(opt) == 0:
+        return np.empty((0, 3)), np.empty((0, algorithm.problem.n_obj)), np.empty(0)
+    return opt.get("X"), opt.get("F"), opt.get("CV").reshape(-1)
+
+
+def _record(algorithm, spec, ideal, nadir, gens, model_runs, elapsed, t_eval, t_over) -> GenerationRecord:
+    Z, F, CV = _front(algorithm)
+    feas = CV <= 0
+    Ff = F[feas]
+    best = ()
+    if spec.n_obj == 1 and len(Ff):
+        best = (float(spec.signs[0] * Ff[:, 0].min()),)
+    return GenerationRecord(
+        generation=int(algorithm.n_iter - 1),
+        generations=gens,
+        evaluations=int(algorithm.evaluator.n_eval),
+        model_runs=int(model_runs),
+        n_nondominated=int(len(Ff) if spec.n_obj > 1 else min(1, len(Ff))),
+        hypervolume=hypervolume(Ff, ideal, nadir),
+        best=best,
+        elapsed_s=float(elapsed),
+        evaluation_s=float(t_eval),
+        overhead_s=float(t_over),
+    )
+
+
+def _solutions(spec, params, evaluation, algorithm, final_evaluator) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
+    """The final solutions with every reported quantity under its natural sign."""
+    opt = algorithm.opt
+    Z, F, CV = _front(algorithm)
+    X = to_design(Z)
+    K = len(X)
+    if K == 0:
+        return X, F, CV, []
+    order = np.lexsort(F.T[::-1])  # by the first objective, then the next
+    X, F, CV, Z = X[order], F[order], CV[order], Z[order]
+    opt = opt[order]
+    values: dict[str, np.ndarray] = {}
+    for q in REPORTED:
+        col = opt.get("q_" + q)
+        if col is not None and np.asarray(col).dtype != object:
+            col = np.asarray(col, float).reshape(-1)
+            if col.shape == (K,) and np.all(np.isfinite(col)):
+                values[q] = col
+    missing = [q for q in REPORTED if q not in values]
+    if "reliability" in values and np.any(opt.get("reliability_skipped") == 1):
+        missing.append("reliability")
+    if missing:
+        ev = final_evaluator if final_evaluator is not None else InProcessEvaluator(
+            spec, params, evaluation, quantities=tuple(missing), skip_infeasible_reliability=False)
+        values.update(check_quantities(ev(X), missing, K, X))
+    cons = constraint_values(spec, values, params.limits)
+    # report every constraint, even those the problem does not impose
+    all_cons = {"h1": values["static_tip_deflection"] - params.limits.static_deflection,
+                "h2": params.limits.min_frequency - values["omega1"]}
+    if spec.reliability_constraint:
+        all_cons["reliability"] = spec.min_reliability - values["reliability"]
+    sols = []
+    for k in range(K):
+        s = {"design": [float(v) for v in X[k]]}
+        for q in REPORTED:
+            s[q] = float(values[q][k])
+        s["constraints"] = {name: float(v[k]) for name, v in all_cons.items()}
+        s["imposed_constraints"] = list(cons)
+        s["feasible"] = bool(CV[k] <= 0)
+        sols.append(s)
+    return X, F, CV, sols
+
+
+def optimise(
+    problem: str | ProblemSpec,
+    *,
+    min_reliability: float | None = None,
+    params: ManipulatorParameters | None = None,
+    evaluation: EvaluationSettings | None = None,
+    settings: OptimiserSettings | None = None,
+    evaluator: Evaluator | None = None,
+    final_evaluator: Evaluator | None = None,
+    checkpoint: str | os.PathLike | None = None,
+    resume: bool = False,
+    progress: Callable[[GenerationRecord], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+    objective_range: tuple[np.ndarray, np.ndarray] | None = None,
+) -> OptimisationResult:
+    """Solve a Table 3 problem; one generation per ask/evaluate/tell step.
+
+    Parameters
+    ----------
+    problem, min_reliability
+        "I-a" ... "III-h" (or a :class:`ProblemSpec`) and its bound R(l).
+    evaluator
+        ``evaluator(X (K, 3)) -> {quantity: (K,)}`` returning at least
+        ``spec.required`` (default: :class:`InProcessEvaluator`).
+    final_evaluator
+        Computes the reported quantities the search did not need, for the final
+        solutions (default in-process).
+    checkpoint, resume
+        Path of the checkpoint, written atomically after every generation. With
+        ``resume`` an existing checkpoint of the same run (same problem, settings, seed,
+        evaluation and model parameters) is continued; without one the run starts afresh.
+    progress
+        Called after every generation with a :class:`GenerationRecord`.
+    cancel
+        Polled before every generation; returning True stops the run after the last
+        completed (and checkpointed) generation, with ``status="cancelled"``.
+    objective_range
+        (ideal, nadir) of F for the hypervolume (default :func:`objective_bounds`).
+    """
+    spec = problem if isinstance(problem, ProblemSpec) else problem_spec(problem)
+    if min_reliability is not None:
+        spec = spec.with_min_reliability(min_reliability)
+    params = params or ManipulatorParameters()
+    evaluation = evaluation or EvaluationSettings()
+    settings = settings or OptimiserSettings()
+    evaluator = evaluator if evaluator is not None else InProcessEvaluator(spec, params, evaluation)
+    pb = RBDOProblem(spec, evaluator, params.limits)
+    key = _run_key(spec, settings, evaluation, params)
+    ckpt = Path(checkpoint) if checkpoint is not None else None
+    if resume and ckpt is None:
+        raise ValueError("resume needs a checkpoint path (--out DIR)")
+
+    state = None
+    if resume and ckpt.exists():
+        state = load_checkpoint(ckpt, pb)
+        diff = _key_difference(state["key"], key)
+        if diff:
+            raise ValueError(f"checkpoint {ckpt} belongs to a different run (differs in {', '.join(diff)})")
+    if state is None:
+        ideal, nadir = objective_range if objective_range is not None else objective_bounds(spec, params, evaluation)
+        algorithm = make_algorithm(spec, settings)
+        algorithm.setup(pb, termination=get_termination("n_gen", settings.generations), seed=settings.seed, verbose=False)
+        state = {"format": CHECKPOINT_FORMAT, "key": key, "algorithm": algorithm, "history": [],
+                 "elapsed_s": 0.0, "model_runs": 0, "ideal": np.asarray(ideal, float), "nadir": np.asarray(nadir, float)}
+        resumed = False
+    else:
+        resumed = True
+    algorithm = state["algorithm"]
+    history: list[GenerationRecord] = state["history"]
+    ideal, nadir = state["ideal"], state["nadir"]
+    elapsed0 = state["elapsed_s"]
+    t_start = time.perf_counter()
+    status = "completed"
+    while algorithm.has_next():
+        if cancel is not None and cancel():
+            status = "cancelled"
+            break
+        t0 = time.perf_counter()
+        infills = algorithm.ask()
+        t1 = time.perf_counter()
+        algorithm.evaluator.eval(pb, infills, algorithm=algorithm)
+        t2 = time.perf_counter()
+        state["model_runs"] += int(np.sum(np.asarray(infills.get("model_runs"), float)))
+        algorithm.tell(infills=infills)
+        t3 = time.perf_counter()
+        rec = _record(algorithm, spec, ideal, nadir, settings.generations, state["model_runs"],
+                      elapsed0 + t3 - t_start, t2 - t1, (t1 - t0) + (t3 - t2))
+        history.append(rec)
+        state["elapsed_s"] = rec.elapsed_s
+        if ckpt is not None:
+            save_checkpoint(ckpt, state, pb)
+        if progress is not None:
+            progress(rec)
+    if not algorithm.is_initialized:  # cancelled before the first generation
+        X, F, CV, sols = np.empty((0, 3)), np.empty((0, spec.n_obj)), np.empty(0), []
+    else:
+        X, F, CV, sols = _solutions(spec, params, evaluation, algorithm, final_evaluator)
+    return OptimisationResult(
+        problem=spec, settings=settings, evaluation=evaluation, designs=X, F=F, CV=CV, solutions=sols,
+        history=list(history), evaluations=int(algorithm.evaluator.n_eval),
+        model_runs=int(state["model_runs"]),
+        elapsed_s=float(elapsed0 + time.perf_counter() - t_start), status=status,
+        ideal=ideal, nadir=nadir, resumed=resumed, params=params.to_dict(),
+    )

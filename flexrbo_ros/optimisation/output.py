@@ -1,0 +1,181 @@
+"""Result files of a run: JSON, CSV and PNG plots in the style of the paper's Figs. 9-10.
+
+Every file is written atomically (see :mod:`.atomic`). Plots use matplotlib's Agg
+backend (no display needed); each objective is drawn under its natural sign.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from .atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
+from .driver import OptimisationResult
+from .problems import QUANTITIES, REPORTED
+
+RESULT_JSON = "result.json"
+SOLUTIONS_CSV = "solutions.csv"
+HISTORY_CSV = "history.csv"
+FRONT_PNG = "front.png"
+HYPERVOLUME_PNG = "hypervolume.png"
+CHECKPOINT = "checkpoint.pkl"
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def solutions_csv(result: OptimisationResult) -> str:
+    """The solutions as CSV: design, every reported quantity, every constraint, feasible."""
+    buf = io.StringIO()
+    cons = sorted({c for s in result.solutions for c in s["constraints"]}, key=["h1", "h2", "reliability"].index)
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["I_m1", "h", "b", *REPORTED, *[f"constraint_{c}" for c in cons], "feasible"])
+    for s in result.solutions:
+        w.writerow([*(repr(v) for v in s["design"]), *(repr(s[q]) for q in REPORTED),
+                    *(repr(s["constraints"][c]) for c in cons), int(s["feasible"])])
+    return buf.getvalue()
+
+
+def history_csv(result: OptimisationResult) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    cols = ["generation", "evaluations", "model_runs", "n_nondominated", "hypervolume", "elapsed_s", "evaluation_s", "overhead_s"]
+    w.writerow(cols + (["best"] if result.problem.n_obj == 1 else []))
+    for r in result.history:
+        d = r.to_dict()
+        w.writerow([repr(d[c]) if isinstance(d[c], float) else d[c] for c in cols]
+                   + ([repr(d["best"][0]) if d["best"] else ""] if result.problem.n_obj == 1 else []))
+    return buf.getvalue()
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
+    return buf.getvalue()
+
+
+def _axes_of(problem) -> tuple[str, str]:
+    """(x, y) quantities of a front plot: R_f on x for type II, the first objective on x
+    for type III; type I optima are drawn in the plane of their type II front."""
+    objs = problem.objectives
+    if "reliability" in objs:
+        other = [q for q in objs if q != "reliability"][0]
+        return "reliability", other
+    return objs[0], objs[1]
+
+
+def _values(result: OptimisationResult, q: str, feasible_only: bool = True) -> np.ndarray:
+    sols = [s for s in result.solutions if s["feasible"] or not feasible_only]
+    return np.array([s[q] for s in sols], dtype=float)
+
+
+def plot_front(result: OptimisationResult, path, type1: Sequence[OptimisationResult] = ()) -> None:
+    """A type II or III front (natural signs); type I optima over it (Fig. 9 style)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 4.2))
+    xq, yq = _axes_of(result.problem)
+    ax.plot(_values(result, xq), _values(result, yq), "o", ms=4, mfc="none", color="C0",
+            label=f"{result.problem.label} front")
+    for k, r in enumerate(type1):
+        x, y = _values(r, xq), _values(r, yq)
+        if len(x):
+            ax.plot(x, y, marker="*^sD"[k % 4], ms=11, ls="none", color=f"C{k + 1}",
+                    label=f"{r.problem.name} optimum, R(l)={r.problem.min_reliability:g}")
+    ax.set_xlabel(QUANTITIES[xq][2])
+    ax.set_ylabel(QUANTITIES[yq][2])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(result.problem.description, fontsize=9)
+    atomic_write_bytes(path, _png(fig))
+    plt.close(fig)
+
+
+def plot_fronts_by_bound(results: Sequence[OptimisationResult], path) -> None:
+    """Type III fronts for several R(l) in one plane (Fig. 10 style)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 4.2))
+    xq, yq = _axes_of(results[0].problem)
+    for k, r in enumerate(results):
+        x, y = _values(r, xq), _values(r, yq)
+        o = np.argsort(x)
+        ax.plot(x[o], y[o], "o-", ms=4, lw=0.8, mfc="none", color=f"C{k}",
+                label=f"R(l)={r.problem.min_reliability:g} ({len(x)} solutions)")
+    ax.set_xlabel(QUANTITIES[xq][2])
+    ax.set_ylabel(QUANTITIES[yq][2])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"{results[0].problem.name}: {results[0].problem.description}", fontsize=9)
+    atomic_write_bytes(path, _png(fig))
+    plt.close(fig)
+
+
+def plot_hypervolume(results: Iterable[OptimisationResult], path) -> None:
+    """Hypervolume (normalised objectives) per generation of one or more runs."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    for k, r in enumerate(results):
+        g = [h.generation for h in r.history]
+        ax.plot(g, [h.hypervolume for h in r.history], color=f"C{k}", label=r.problem.label)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("hypervolume (normalised F, ref. 1.1)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    atomic_write_bytes(path, _png(fig))
+    plt.close(fig)
+
+
+def write_outputs(result: OptimisationResult, out_dir, *, plots: bool = True) -> dict[str, Path]:
+    """result.json, solutions.csv, history.csv and (two objectives) front.png,
+    hypervolume.png into ``out_dir``; returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"json": out / RESULT_JSON, "csv": out / SOLUTIONS_CSV, "history": out / HISTORY_CSV}
+    atomic_write_json(paths["json"], result_json(result))
+    atomic_write_text(paths["csv"], solutions_csv(result))
+    atomic_write_text(paths["history"], history_csv(result))
+    if plots and result.history:
+        paths["hypervolume"] = out / HYPERVOLUME_PNG
+        plot_hypervolume([result], paths["hypervolume"])
+        if result.problem.n_obj == 2 and result.solutions:
+            paths["front"] = out / FRONT_PNG
+            plot_front(result, paths["front"])
+    return paths
+
+
+def result_json(result: OptimisationResult) -> dict:
+    """The result as strict-JSON data (non-finite numbers become null)."""
+    return _jsonable(result.to_dict())
+
+
+def _jsonable(v):
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _jsonable(v.tolist())
+    if isinstance(v, (np.bool_, bool)):
+        return bool(v)
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if np.isfinite(v) else None
+    return v
+
+
+def checkpoint_path(out_dir) -> Path:
+    return Path(out_dir) / CHECKPOINT
+
+
+__all__ = ["write_outputs", "result_json", "solutions_csv", "history_csv", "plot_front",
+           "plot_fronts_by_bound", "plot_hypervolume", "checkpoint_path", "CHECKPOINT"]

@@ -1,0 +1,127 @@
+"""Seeded reproducibility, cancel, and exact resume from the per-generation checkpoint."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexrbo_ros.optimisation import OptimiserSettings, optimise
+from flexrbo_ros.optimisation import atomic
+from flexrbo_ros.optimisation.driver import load_checkpoint
+from flexrbo_ros.optimisation.output import result_json
+
+REPO = Path(__file__).resolve().parents[2]
+TIMING = ("elapsed_s", "evaluation_s", "overhead_s")
+
+
+def _same(a, b):
+    """Everything but wall times is identical (bit for bit)."""
+    np.testing.assert_array_equal(a.designs, b.designs)
+    np.testing.assert_array_equal(a.F, b.F)
+    np.testing.assert_array_equal(a.CV, b.CV)
+    assert a.solutions == b.solutions
+    assert (a.evaluations, a.model_runs) == (b.evaluations, b.model_runs)
+    strip = lambda r: [{k: v for k, v in h.to_dict().items() if k not in TIMING} for h in r.history]  # noqa: E731
+    assert strip(a) == strip(b)
+
+
+def _stop_after(n):
+    seen = []
+    return (lambda rec: seen.append(rec.generation)), (lambda: len(seen) >= n)
+
+
+def test_same_seed_same_result_and_other_seed_differs():
+    s = OptimiserSettings(population=20, generations=15, seed=7)
+    a = optimise("I-a", settings=s)
+    b = optimise("I-a", settings=s)
+    _same(a, b)
+    c = optimise("I-a", settings=OptimiserSettings(population=20, generations=15, seed=8))
+    assert not np.array_equal(a.designs, c.designs)
+
+
+def test_seed_is_independent_of_numpy_global_state():
+    s = OptimiserSettings(population=12, generations=5, seed=3)
+    np.random.seed(1)
+    a = optimise("III-h", settings=s)
+    np.random.seed(2)
+    np.random.random(17)
+    b = optimise("III-h", settings=s)
+    _same(a, b)
+
+
+def test_resume_after_cancel_equals_uninterrupted(tmp_path):
+    # II-d: the real FORM reliability path, small population
+    s = OptimiserSettings(population=10, generations=4, seed=5)
+    full = optimise("II-d", settings=s, checkpoint=tmp_path / "full.pkl")
+    progress, cancel = _stop_after(2)
+    part = optimise("II-d", settings=s, checkpoint=tmp_path / "part.pkl", progress=progress, cancel=cancel)
+    assert part.status == "cancelled" and part.history[-1].generation == 2
+    resumed = optimise("II-d", settings=s, checkpoint=tmp_path / "part.pkl", resume=True)
+    assert resumed.status == "completed" and resumed.resumed
+    assert [h.generation for h in resumed.history] == [1, 2, 3, 4]
+    _same(full, resumed)
+    assert result_json(full)["solutions"] == result_json(resumed)["solutions"]
+    # both checkpoints end with the same numpy Generator state
+    a, b = (load_checkpoint(tmp_path / n, None)["algorithm"].random_state.bit_generator.state
+            for n in ("full.pkl", "part.pkl"))
+    assert a == b
+
+
+def test_resume_after_hard_kill_equals_uninterrupted(tmp_path):
+    """SIGKILL right after generation 3's checkpoint, in a child process, then resume."""
+    s = dict(population=16, generations=8, seed=11)
+    child = textwrap.dedent(f"""
+        import os, signal
+        from flexrbo_ros.optimisation import OptimiserSettings, optimise
+        def progress(rec):
+            if rec.generation == 3:
+                os.kill(os.getpid(), signal.SIGKILL)
+        optimise("I-c", settings=OptimiserSettings(**{s!r}), checkpoint={str(tmp_path / 'ck.pkl')!r}, progress=progress)
+    """)
+    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run([sys.executable, "-c", child], env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == -9, proc.stderr
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+    resumed = optimise("I-c", settings=OptimiserSettings(**s), checkpoint=tmp_path / "ck.pkl", resume=True)
+    assert resumed.resumed and resumed.history[0].generation == 1 and len(resumed.history) == 8
+    _same(optimise("I-c", settings=OptimiserSettings(**s)), resumed)
+
+
+def test_resume_refuses_another_run(tmp_path):
+    s = OptimiserSettings(population=8, generations=2, seed=1)
+    optimise("I-b", settings=s, checkpoint=tmp_path / "ck.pkl")
+    with pytest.raises(ValueError, match=r"different run \(differs in optimiser.seed\)"):
+        optimise("I-b", settings=OptimiserSettings(population=8, generations=2, seed=2),
+                 checkpoint=tmp_path / "ck.pkl", resume=True)
+    with pytest.raises(ValueError, match="problem.min_reliability"):
+        optimise("I-b", min_reliability=0.5, settings=s, checkpoint=tmp_path / "ck.pkl", resume=True)
+    (tmp_path / "junk.pkl").write_bytes(b"not a pickle")
+    with pytest.raises(ValueError, match="cannot read checkpoint"):
+        optimise("I-b", settings=s, checkpoint=tmp_path / "junk.pkl", resume=True)
+
+
+def test_resume_without_checkpoint_starts_afresh(tmp_path):
+    s = OptimiserSettings(population=8, generations=3, seed=4)
+    a = optimise("I-b", settings=s, checkpoint=tmp_path / "none.pkl", resume=True)
+    assert not a.resumed
+    _same(a, optimise("I-b", settings=s))
+
+
+def test_atomic_write_keeps_the_old_file_on_failure(tmp_path, monkeypatch):
+    p = tmp_path / "f.bin"
+    atomic.atomic_write_bytes(p, b"old")
+
+    def boom(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(atomic.os, "replace", boom)
+    with pytest.raises(OSError, match="disk full"):
+        atomic.atomic_write_bytes(p, b"new")
+    assert p.read_bytes() == b"old"
+    assert [q.name for q in tmp_path.iterdir()] == ["f.bin"]
