@@ -26,8 +26,11 @@ Two iterations are available:
 Gradients are finite differences with a per-variable step ``h_i = fd_step max(1, |u_i|)``
 and the whole stencil (plus the centre when its value is not already known) is evaluated
 in ONE call of ``g``; every line-search trial is one call (or ``line_search_points``
-trials per call). Every evaluated point is counted. The iteration stops only when the
-point is on the limit state (``|g(u)| <= tol |g(0)|``) AND stationary
+trials per call). When a line search fails with forward differences, the gradient at the
+same point is re-estimated by central differences and the iteration goes on with them
+(near the solution the ``O(fd_step)`` error of a forward gradient can spoil the HL-RF
+direction for the merit function). Every evaluated point is counted. The iteration stops only when the
+point is on the limit state (``|g(u)| <= tol |g(0)|``, or ``tol g_scale``) AND stationary
 (``1 - |alpha.u| / |u| <= stationarity_tol`` with ``alpha = -grad/|grad|``, or
 ``|u| ~ 0``); otherwise ``converged`` is False with a ``message`` saying why.
 
@@ -63,7 +66,7 @@ LS_GROWTH = 2.0
 U_TINY = 1e-12
 
 # status codes (see FormResult)
-CONVERGED, MAX_ITER, BUDGET, NONFINITE, LINE_SEARCH, ZERO_GRAD = range(6)
+CONVERGED, MAX_ITER, BUDGET, NONFINITE, LINE_SEARCH, ZERO_GRAD, STALLED, BEYOND = range(8)
 
 GBatch = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -78,6 +81,10 @@ class _Options:
     fd_step: float
     fd_scheme: str
     line_search_points: int
+    g_scale: float | None
+    step_tol: float
+    recentre: bool
+    beta_max: float | None
 
 
 @dataclass
@@ -103,17 +110,17 @@ class _Outcome:
 
 
 # --------------------------------------------------------------------------- one start
-def _stencil(u: np.ndarray, with_centre: bool, opt: _Options) -> tuple[np.ndarray, np.ndarray]:
+def _stencil(u: np.ndarray, with_centre: bool, scheme: str, opt: _Options) -> tuple[np.ndarray, np.ndarray]:
     """Points of the finite-difference stencil at ``u`` (centre first if requested)."""
     dim = u.size
     h = opt.fd_step * np.maximum(1.0, np.abs(u))
     steps = np.diag(h)
     parts = [u[None, :]] if with_centre else []
     parts.append(u + steps)
-    if opt.fd_scheme == "central":
+    if scheme == "central":
         parts.append(u - steps)
     pts = np.concatenate(parts, axis=0)
-    assert pts.shape == (dim * (2 if opt.fd_scheme == "central" else 1) + with_centre, dim)
+    assert pts.shape == (dim * (2 if scheme == "central" else 1) + with_centre, dim)
     return pts, h
 
 
@@ -128,6 +135,11 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
     last_u: np.ndarray | None = None
     last_g = float("nan")
     lam_prev = 1.0
+    # forward differences are switched to central ones (for the rest of this start) when a
+    # line search fails: near the solution the O(fd_step) error of a forward gradient can
+    # make the HL-RF direction useless for the merit function (Dennis & Schnabel, 1983,
+    # Sect. 5.6: switch to central differences when the forward ones stop making progress)
+    scheme = opt.fd_scheme
 
     def finish(status: int, message: str) -> _Outcome:
         out.status, out.message = status, message
@@ -143,13 +155,13 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
 
     while True:
         # ---- value (if unknown) and finite-difference gradient at u, one call
-        pts, h = _stencil(u, gu is None, opt)
+        pts, h = _stencil(u, gu is None or opt.recentre, scheme, opt)
         vals = yield pts
         if vals is None:
             return refused(len(pts))
         out.evaluations += len(pts)
         out.calls += 1
-        if gu is None:
+        if gu is None or opt.recentre:
             gu, vals = float(vals[0]), vals[1:]
         out.iterations += 1
         g0 = shared.g0
@@ -161,7 +173,7 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
                 f"limit state returned a non-finite value at iteration {out.iterations} "
                 f"(u={np.array2string(u, precision=4)}); not converged",
             )
-        if opt.fd_scheme == "central":
+        if scheme == "central":
             grad = (vals[:dim] - vals[dim:]) / (2.0 * h)
         else:
             grad = (vals - gu) / h
@@ -169,7 +181,12 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
         gnorm = float(np.linalg.norm(grad))
         last_u, last_g = u.copy(), gu
         if not (gnorm > 0.0 and math.isfinite(gnorm)):
-            return finish(ZERO_GRAD, f"zero or non-finite gradient at iteration {out.iterations}; not converged")
+            return finish(
+                ZERO_GRAD,
+                f"zero or non-finite gradient at iteration {out.iterations} ({scheme} differences, "
+                f"u={np.array2string(u, precision=4)}): the limit state does not vary here, so "
+                f"no design point can be found from this start; not converged",
+            )
         last_alpha = -grad / gnorm
 
         if g0 == 0.0 and np.any(u != 0.0):
@@ -179,13 +196,13 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
 
         # ---- stopping: on the limit state AND stationary
         unorm = float(np.linalg.norm(u))
-        scale = abs(g0) if g0 != 0.0 else 1.0
+        scale = opt.g_scale if opt.g_scale is not None else (abs(g0) if g0 != 0.0 else 1.0)
         on_surface = abs(gu) <= opt.tol * scale
         misalign = 0.0 if unorm <= U_TINY else 1.0 - abs(float(last_alpha @ u)) / unorm
         if on_surface and misalign <= opt.stationarity_tol:
             return finish(
                 CONVERGED,
-                f"converged: |g(u*)|/|g(0)| = {abs(gu) / scale:.2e} <= tol and "
+                f"converged: |g(u*)|/scale = {abs(gu) / scale:.2e} <= tol and "
                 f"1 - |alpha.u*|/|u*| = {max(misalign, 0.0):.2e} <= stationarity_tol",
             )
         if out.iterations >= opt.max_iterations:
@@ -198,6 +215,15 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
 
         # ---- HL-RF point
         u_hl = ((float(grad @ u) - gu) / gnorm**2) * grad
+        if opt.beta_max is not None and unorm > opt.beta_max and float(np.linalg.norm(u_hl)) > opt.beta_max:
+            sf = float(norm.sf(opt.beta_max))
+            side = "0" if g0 < 0 else "1"
+            return finish(
+                BEYOND,
+                f"the design point lies beyond beta_max={opt.beta_max:g} (|u| = {unorm:.3g}, its "
+                f"linearised estimate {float(np.linalg.norm(u_hl)):.3g}): the reliability is {side} "
+                f"to within Phi(-beta_max) = {sf:.1e} under the linearisation; not converged",
+            )
         if opt.method == "hlrf":
             u, gu = u_hl, None
             continue
@@ -208,9 +234,13 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
         m0 = 0.5 * unorm**2 + c * abs(gu)
         slope = min(float(u @ d) - c * abs(gu), 0.0)  # grad g . d = -g(u)
         accepted = False
+        g_before = gu
         trial = 0
         lam = min(1.0, LS_GROWTH * lam_prev)
+        dnorm = float(np.linalg.norm(d))
         while trial < MAX_LINE_SEARCH and not accepted:
+            if trial and lam * dnorm <= opt.step_tol * max(1.0, unorm):
+                break  # shorter steps than step_tol cannot make progress
             n_try = min(opt.line_search_points, MAX_LINE_SEARCH - trial)
             lams = lam * ARMIJO_B ** np.arange(n_try)
             trial_pts = u + lams[:, None] * d
@@ -234,11 +264,28 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
             else:
                 lam = float(lams[-1]) * ARMIJO_B
             trial += n_try
-        if not accepted:
+        # a shortened step that hardly moves: the merit function no longer decreases
+        tiny = accepted and lam_prev < 1.0 and lam_prev * dnorm <= opt.step_tol * max(1.0, unorm)
+        if (tiny or not accepted) and scheme == "forward":
+            scheme = "central"  # retry with an O(fd_step^2) gradient
+            continue
+        if on_surface and (tiny or not accepted):
+            return finish(
+                STALLED,
+                f"stalled on the limit state at iteration {out.iterations}: |g|/scale = "
+                f"{abs(g_before) / scale:.2e} <= tol, but 1 - |alpha.u|/|u| = {misalign:.2e} > "
+                f"stationarity_tol and the merit function no longer decreases (g is not smooth "
+                f"or is noisy here at the scale of fd_step, e.g. a kink); |beta| is uncertain by "
+                f"about {misalign:.1e} relative (linearised); not converged",
+            )
+        if tiny or not accepted:
+            what = (f"no sufficient decrease of the merit function after {trial} trial steps"
+                    if not accepted else
+                    f"the accepted step is shorter than step_tol={opt.step_tol:g} (relative)")
             return finish(
                 LINE_SEARCH,
-                f"line search failed at iteration {out.iterations}: no sufficient decrease of "
-                f"the merit function after {MAX_LINE_SEARCH} trial steps; not converged",
+                f"line search failed at iteration {out.iterations}: {what}, off the limit state "
+                f"(|g|/scale = {abs(g_before) / scale:.2e} > tol); not converged",
             )
 
 
@@ -349,7 +396,8 @@ def _run_problem(starts: np.ndarray, opt: _Options) -> Generator[np.ndarray, np.
 # --------------------------------------------------------------------------- public API
 def _options(method: str, tol: float, stationarity_tol: float, max_iterations: int,
              max_evaluations: int | None, fd_step: float, fd_scheme: str,
-             line_search_points: int) -> _Options:
+             line_search_points: int, g_scale: float | None, step_tol: float,
+             recentre: bool, beta_max: float | None) -> _Options:
     if method not in ("hlrf", "ihlrf"):
         raise ValueError(f"method must be 'hlrf' or 'ihlrf', not {method!r}")
     if fd_scheme not in ("forward", "central"):
@@ -362,9 +410,17 @@ def _options(method: str, tol: float, stationarity_tol: float, max_iterations: i
         raise ValueError("max_evaluations must be >= 0 or None")
     if int(line_search_points) < 1:
         raise ValueError("line_search_points must be >= 1")
+    if beta_max is not None and not (beta_max > 0):
+        raise ValueError(f"beta_max must be positive or None, not {beta_max!r}")
+    if not (step_tol >= 0):
+        raise ValueError(f"step_tol must be >= 0, not {step_tol!r}")
+    if g_scale is not None and not (math.isfinite(g_scale) and g_scale > 0):
+        raise ValueError(f"g_scale must be positive and finite or None, not {g_scale!r}")
     return _Options(method, float(tol), float(stationarity_tol), int(max_iterations),
                     None if max_evaluations is None else int(max_evaluations),
-                    float(fd_step), fd_scheme, int(line_search_points))
+                    float(fd_step), fd_scheme, int(line_search_points),
+                    None if g_scale is None else float(g_scale), float(step_tol),
+                    bool(recentre), None if beta_max is None else float(beta_max))
 
 
 def _starts(u0: np.ndarray, multistart: int, scale: float, seed) -> np.ndarray:
@@ -392,8 +448,12 @@ def form_batch(
     fd_scheme: str = "forward",
     multistart: int = 0,
     multistart_scale: float = 1.0,
-    seed=None,
+    seed=0,
     line_search_points: int = 1,
+    g_scale: float | None = None,
+    step_tol: float = 1e-6,
+    recentre: bool = False,
+    beta_max: float | None = None,
 ) -> list[FormResult]:
     """FORM for K independent limit states at once, one stacked call per round.
 
@@ -436,7 +496,7 @@ def form_batch(
     if K < 0 or dim < 1:
         raise ValueError("K must be >= 0 and dim >= 1")
     opt = _options(method, tol, stationarity_tol, max_iterations, max_evaluations, fd_step,
-                   fd_scheme, line_search_points)
+                   fd_scheme, line_search_points, g_scale, step_tol, recentre, beta_max)
     if u0 is None:
         U0 = np.zeros((K, dim))
     else:
@@ -497,8 +557,12 @@ def form(
     fd_scheme: str = "forward",
     multistart: int = 0,
     multistart_scale: float = 1.0,
-    seed=None,
+    seed=0,
     line_search_points: int = 1,
+    g_scale: float | None = None,
+    step_tol: float = 1e-6,
+    recentre: bool = False,
+    beta_max: float | None = None,
 ) -> FormResult:
     """FORM design point and signed reliability index of ``g`` (paper Eqs. 26-27).
 
@@ -513,10 +577,26 @@ def form(
         sign of beta and the tolerance scale), in the first call.
     method
         ``"ihlrf"`` (default, merit-function line search) or ``"hlrf"``.
-    tol
-        Limit-state tolerance: ``|g(u*)| <= tol |g(0)|`` (``tol`` alone if ``g(0) == 0``).
+    tol, g_scale
+        Limit-state tolerance: ``|g(u*)| <= tol * g_scale``; by default ``g_scale = |g(0)|``
+        (1 if ``g(0) == 0``). Give the typical size of ``g`` as ``g_scale`` when ``g(0)``
+        may be close to zero (a design near 50 % reliability).
     stationarity_tol
         ``1 - |alpha.u*| / |u*| <= stationarity_tol``.
+    step_tol
+        Stall test: on the limit state but not stationary, a line search that fails or
+        accepts a step shorter than ``step_tol max(1, |u|)`` means the merit function no
+        longer decreases (a kink or noise in ``g``). After switching forward to central
+        differences once, FORM then stops with ``status=6`` and says so.
+    recentre
+        Evaluate the centre again with every stencil (one more point per iteration), so
+        that the gradient and ``g(u)`` come from the same call. Use it when a value of
+        ``g`` depends slightly on the other rows of its call (e.g. a time grid adapted
+        to the whole batch), which otherwise shows up as noise in the differences.
+    beta_max
+        Far-tail cut-off (default None: none). When an iterate and its HL-RF estimate
+        both lie beyond ``beta_max``, FORM stops with ``status=7``: the reliability is 0
+        or 1 to within ``Phi(-beta_max)`` and more iterations would not change it.
     max_iterations
         Maximum number of iterations (gradient evaluations) per start.
     max_evaluations
@@ -527,7 +607,7 @@ def form(
         ``dim`` (+1 for the centre) points per iteration, ``"central"`` ``2 dim`` (+1).
     multistart, multistart_scale, seed
         Number of extra starts drawn from ``N(u0, multistart_scale^2 I)`` with
-        ``numpy.random.default_rng(seed)``; the converged start with the smallest
+        ``numpy.random.default_rng(seed)`` (default seed 0: reproducible); the converged start with the smallest
         ``|u*|`` is returned, evaluations and iterations are summed over starts.
     line_search_points
         iHLRF trial steps ``1, 1/2, 1/4, ...`` evaluated per call (default 1: fewest
@@ -547,5 +627,6 @@ def form(
         g_batch, 1, dim, u0=u0, method=method, tol=tol, stationarity_tol=stationarity_tol,
         max_iterations=max_iterations, max_evaluations=max_evaluations, fd_step=fd_step,
         fd_scheme=fd_scheme, multistart=multistart, multistart_scale=multistart_scale,
-        seed=seed, line_search_points=line_search_points,
+        seed=seed, line_search_points=line_search_points, g_scale=g_scale,
+        step_tol=step_tol, recentre=recentre, beta_max=beta_max,
     )[0]

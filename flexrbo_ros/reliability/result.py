@@ -125,7 +125,9 @@ class FormResult(_ResultMixin):
         Number of FORM iterations = gradient evaluations (summed over multistart starts).
     converged, status, message
         ``status``: 0 converged, 1 max_iterations reached, 2 evaluation budget exhausted,
-        3 non-finite limit-state value, 4 line search failed, 5 zero gradient.
+        3 non-finite limit-state value, 4 line search failed, 5 zero gradient, 6 stalled on
+        the limit state without stationarity (kink or noise in g; see ``message``), 7 design
+        point beyond ``beta_max``.
     method
         ``"hlrf"`` or ``"ihlrf"``.
     g0, limit_state_value
@@ -134,6 +136,10 @@ class FormResult(_ResultMixin):
         Number of starting points run (1 + multistart) and how many of them converged.
     history
         ``(u, g(u))`` at every iterate of the returned start, in order.
+    design, variable_names, physical_names, design_point_physical
+        Set by :func:`flexrbo_ros.reliability.design_reliability` (else ``None``): the
+        manipulator design ``x_d = [I_m1, h, b]``, the names of the standard-normal
+        variables, and the design point in physical units with its names.
     """
 
     beta: float
@@ -153,6 +159,10 @@ class FormResult(_ResultMixin):
     starts: int = 1
     starts_converged: int = 0
     history: list[tuple[np.ndarray, float]] = field(default_factory=list)
+    design: np.ndarray | None = None
+    variable_names: list[str] | None = None
+    physical_names: list[str] | None = None
+    design_point_physical: np.ndarray | None = None
 
 
 @dataclass(repr=False)
@@ -187,7 +197,11 @@ class SamplingResult(_ResultMixin):
     method
         ``"mcs"`` (plain random), ``"lhs"`` or ``"is"``.
     seed
-        The seed passed in (``None`` if not reproducible).
+        The seed passed in (``None`` if it was not an int).
+    design, variable_names, physical_names, design_point_physical
+        Set by :func:`flexrbo_ros.reliability.design_reliability` (else ``None``): the
+        manipulator design ``x_d = [I_m1, h, b]``, the names of the standard-normal
+        variables, and the design point in physical units with its names.
     """
 
     beta: float
@@ -209,3 +223,7 @@ class SamplingResult(_ResultMixin):
     status: int = 0
     seed: int | None = None
     history: list[tuple[np.ndarray, float]] = field(default_factory=list)
+    design: np.ndarray | None = None
+    variable_names: list[str] | None = None
+    physical_names: list[str] | None = None
+    design_point_physical: np.ndarray | None = None

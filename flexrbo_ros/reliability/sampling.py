@@ -1,30 +1,47 @@
 """Sampling estimates of the failure probability in standard-normal space, vectorised.
 
-- :func:`monte_carlo`: plain random sampling or Latin hypercube sampling (LHS) of
-  ``N(0, I)``; the estimate is the failure fraction, the interval the Wilson score
-  interval.
+- :func:`monte_carlo`: plain random sampling or Latin hypercube sampling (LHS, the
+  paper's MCS) of ``N(0, I)``; the estimate is the failure fraction, the interval the
+  Wilson score interval.
 - :func:`importance_sampling`: sampling density ``N(center, I)`` (``center`` typically the
   FORM design point), weights ``phi(u) / phi(u - center)``.
+- :func:`monte_carlo_batch`, :func:`importance_sampling_batch`: the same for K limit
+  states at once (e.g. K designs of the manipulator); the points of all K problems are
+  stacked into a few large calls ``g_batch(u, k_index)``, as in
+  :func:`flexrbo_ros.reliability.form_batch`.
 
-``g`` maps an ``(n, dim)`` array to ``(n,)`` values (``g < 0`` is failure) and is called
-once per batch of ``batch_size`` points (all at once by default). Results are
-reproducible: the same ``seed`` gives the same samples, whatever ``batch_size``.
+``g`` maps an ``(n, dim)`` array to ``(n,)`` values (``g < 0`` is failure). Every draw
+comes from ``numpy.random.default_rng(seed)``; the same seed gives the same samples,
+whatever ``batch_size``. In the batch functions one seed gives every problem the same
+samples (common random numbers: problem k gets exactly the result of the single-problem
+call with that seed, and differences between designs are not blurred by sampling noise);
+a sequence of K seeds gives independent samples per problem.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from scipy.stats import norm
 
 from flexrbo_ros.reliability.result import SamplingResult
 
-__all__ = ["monte_carlo", "importance_sampling", "wilson_interval"]
+__all__ = [
+    "monte_carlo",
+    "monte_carlo_batch",
+    "importance_sampling",
+    "importance_sampling_batch",
+    "wilson_interval",
+]
 
 #: two-sided 95 % standard-normal quantile
 Z95 = float(norm.ppf(0.975))
+#: default maximum number of rows per call of the limit state in the batch functions
+DEFAULT_BATCH_ROWS = 1 << 18
+
+GBatch = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def wilson_interval(failures: int, n: int, z: float = Z95) -> tuple[float, float]:
@@ -49,19 +66,19 @@ def _seed_field(seed) -> int | None:
     return int(seed) if isinstance(seed, (int, np.integer)) else None
 
 
-def _evaluate(g: Callable, u: np.ndarray) -> np.ndarray:
-    vals = np.asarray(g(u), dtype=float).reshape(-1)
-    if vals.shape != (len(u),):
-        raise ValueError(f"limit state returned {vals.size} values for {len(u)} points")
-    return vals
+def _is_single_seed(seed) -> bool:
+    return seed is None or isinstance(seed, (int, np.integer, np.random.SeedSequence,
+                                             np.random.Generator, np.random.BitGenerator))
 
 
-def _batches(samples: int, batch_size: int | None) -> list[tuple[int, int]]:
-    if batch_size is None or batch_size >= samples:
-        return [(0, samples)]
-    if batch_size < 1:
-        raise ValueError("batch_size must be >= 1")
-    return [(a, min(a + batch_size, samples)) for a in range(0, samples, batch_size)]
+def _seeds(seed, K: int) -> tuple[list, bool]:
+    """Per-problem seeds and whether they are shared (common random numbers)."""
+    if _is_single_seed(seed):
+        return [seed] * K, True
+    seeds = list(seed)
+    if len(seeds) != K:
+        raise ValueError(f"seed must be one value or a sequence of K={K} seeds, got {len(seeds)}")
+    return seeds, False
 
 
 def _lhs_normal(rng: np.random.Generator, samples: int, dim: int) -> np.ndarray:
@@ -103,35 +120,130 @@ def _sampling_result(*, pf: float, se: float, ci: tuple[float, float], ci_method
     )
 
 
-class _MostProbable:
-    """Tracks the failed sample nearest the origin across batches."""
+def _most_probable(u: np.ndarray, failed: np.ndarray) -> np.ndarray | None:
+    """The failed sample nearest the origin (None if none failed)."""
+    if not np.any(failed):
+        return None
+    uf = u[failed]
+    return uf[int(np.argmin(np.einsum("ij,ij->i", uf, uf)))].copy()
 
-    def __init__(self) -> None:
-        self.r2 = math.inf
-        self.u: np.ndarray | None = None
 
-    def update(self, u: np.ndarray, failed: np.ndarray) -> None:
-        if not np.any(failed):
-            return
-        uf = u[failed]
-        r2 = np.einsum("ij,ij->i", uf, uf)
-        j = int(np.argmin(r2))
-        if r2[j] < self.r2:
-            self.r2, self.u = float(r2[j]), uf[j].copy()
+def _check_batch_size(batch_size: int | None) -> int | None:
+    if batch_size is None:
+        return None
+    if int(batch_size) < 1:
+        raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+    return int(batch_size)
+
+
+def _evaluate_stacked(g_batch: GBatch, K: int, samples: int, draw: Callable[[int], np.ndarray],
+                      finish: Callable[[int, np.ndarray, np.ndarray, int], SamplingResult],
+                      batch_rows: int) -> list[SamplingResult]:
+    """Evaluate ``samples`` points of each of K problems, stacked problem after problem
+    into calls of at most ``batch_rows`` rows. ``draw(k)`` gives problem k's points
+    (called once, when the problem's first row is reached); ``finish(k, u, vals, calls)``
+    makes its result as soon as its last row has been evaluated (then its points are
+    released, so at most the problems of one call are held in memory)."""
+    results: list[SamplingResult | None] = [None] * K
+    total = K * samples
+    points: dict[int, np.ndarray] = {}
+    values: dict[int, np.ndarray] = {}
+    calls = [0] * K
+    for a in range(0, total, batch_rows):
+        b = min(a + batch_rows, total)
+        pieces: list[tuple[int, int, int]] = []  # (k, i0, i1)
+        r = a
+        while r < b:
+            k, i0 = divmod(r, samples)
+            i1 = min(samples, i0 + (b - r))
+            pieces.append((k, i0, i1))
+            r += i1 - i0
+        for k, _, _ in pieces:
+            if k not in points:
+                u = np.asarray(draw(k), dtype=float)
+                assert u.shape[0] == samples
+                points[k], values[k] = u, np.empty(samples)
+        u = np.concatenate([points[k][i0:i1] for k, i0, i1 in pieces], axis=0)
+        k_index = np.concatenate([np.full(i1 - i0, k, dtype=int) for k, i0, i1 in pieces])
+        vals = np.asarray(g_batch(u, k_index), dtype=float).reshape(-1)
+        if vals.shape != (len(u),):
+            raise ValueError(f"limit state returned {vals.size} values for {len(u)} points")
+        off = 0
+        for k, i0, i1 in pieces:
+            values[k][i0:i1] = vals[off:off + i1 - i0]
+            off += i1 - i0
+            calls[k] += 1
+            if i1 == samples:
+                results[k] = finish(k, points.pop(k), values.pop(k), calls[k])
+    return results  # type: ignore[return-value]
+
+
+def _check_dims(K: int, dim: int, samples: int, min_samples: int = 1) -> tuple[int, int, int]:
+    K, dim, samples = int(K), int(dim), int(samples)
+    if K < 0:
+        raise ValueError(f"the number of problems K must be >= 0, got {K}")
+    if dim < 1:
+        raise ValueError(f"dim must be >= 1, got {dim}")
+    if samples < min_samples:
+        raise ValueError(f"samples must be >= {min_samples}, got {samples}")
+    return K, dim, samples
+
+
+# --------------------------------------------------------------------------- Monte Carlo
+def monte_carlo_batch(g_batch: GBatch, K: int, dim: int, samples: int, *, seed=0,
+                      sampling: str = "lhs", batch_size: int | None = None) -> list[SamplingResult]:
+    """:func:`monte_carlo` for K limit states ``g_batch(u, k_index)`` at once.
+
+    The ``K * samples`` points are stacked problem after problem (rows of a problem
+    contiguous, k increasing) into calls of at most ``batch_size`` rows (default
+    ``min(K * samples, 2**18)``). ``seed``: one value (the same samples for every problem,
+    so result k equals ``monte_carlo(g_k, dim, samples, seed=seed)``) or K values.
+    """
+    if sampling not in ("lhs", "random"):
+        raise ValueError(f"sampling must be 'lhs' or 'random', not {sampling!r}")
+    K, dim, samples = _check_dims(K, dim, samples)
+    batch_rows = _check_batch_size(batch_size) or min(max(K * samples, 1), DEFAULT_BATCH_ROWS)
+    seeds, shared = _seeds(seed, K)
+    method = "lhs" if sampling == "lhs" else "mcs"
+    cache: dict[str, np.ndarray] = {}
+
+    def draw(k: int) -> np.ndarray:
+        if shared and "u" in cache:
+            return cache["u"]
+        rng = np.random.default_rng(seeds[k])
+        u = _lhs_normal(rng, samples, dim) if sampling == "lhs" else rng.standard_normal((samples, dim))
+        if shared:
+            cache["u"] = u
+        return u
+
+    def finish(k: int, u: np.ndarray, vals: np.ndarray, calls: int) -> SamplingResult:
+        bad = ~np.isfinite(vals)
+        failed = bad | (vals < 0.0)
+        failures = int(np.count_nonzero(failed))
+        pf = failures / samples
+        return _sampling_result(
+            pf=pf, se=math.sqrt(pf * (1.0 - pf) / samples), ci=wilson_interval(failures, samples),
+            ci_method="wilson", design_point=_most_probable(u, failed), n=samples,
+            failures=failures, calls=calls, nonfinite=int(np.count_nonzero(bad)), method=method,
+            seed=seeds[k], message=f"{method}: {failures} failures in {samples} samples",
+        )
+
+    return _evaluate_stacked(g_batch, K, samples, draw, finish, batch_rows)
 
 
 def monte_carlo(g: Callable[[np.ndarray], np.ndarray], dim: int, samples: int, *,
-                seed=None, sampling: str = "lhs", batch_size: int | None = None) -> SamplingResult:
+                seed=0, sampling: str = "lhs", batch_size: int | None = None) -> SamplingResult:
     """Monte Carlo estimate of ``P_f = P[g(U) < 0]``, ``U ~ N(0, I_dim)``.
 
     Parameters
     ----------
     sampling
-        ``"lhs"`` (default): Latin hypercube in standard-normal space (stratified
-        uniforms per dimension, independent random permutations, ``norm.ppf``);
-        ``"random"``: plain independent ``N(0, I)`` samples.
+        ``"lhs"`` (default, the paper's MCS): Latin hypercube in standard-normal space
+        (stratified uniforms per dimension, independent random permutations,
+        ``norm.ppf``); ``"random"``: plain independent ``N(0, I)`` samples.
     seed
-        Seed of ``numpy.random.default_rng``; the same seed gives identical results.
+        Seed of ``numpy.random.default_rng`` (default 0); the same seed gives identical
+        results.
     batch_size
         Points per call of ``g`` (default: all samples in one call).
 
@@ -142,39 +254,72 @@ def monte_carlo(g: Callable[[np.ndarray], np.ndarray], dim: int, samples: int, *
     larger variance than plain MC with one sample fewer (Owen 1997) and has a much smaller
     one for monotone limit states, so they are conservative for LHS.
     """
-    if sampling not in ("lhs", "random"):
-        raise ValueError(f"sampling must be 'lhs' or 'random', not {sampling!r}")
-    dim, samples = int(dim), int(samples)
-    if dim < 1 or samples < 1:
-        raise ValueError("dim and samples must be >= 1")
-    rng = np.random.default_rng(seed)
-    batches = _batches(samples, batch_size)
-    all_u = _lhs_normal(rng, samples, dim) if sampling == "lhs" else None
-    failures = 0
-    nonfinite = 0
-    mpp = _MostProbable()
-    for a, b in batches:
-        # plain MC draws batch by batch: the stream, hence the samples, do not depend on batch_size
-        u = all_u[a:b] if all_u is not None else rng.standard_normal((b - a, dim))
-        vals = _evaluate(g, u)
+    batch_size = _check_batch_size(batch_size) or max(int(samples), 1)
+    return monte_carlo_batch(lambda u, k: g(u), 1, dim, samples, seed=seed, sampling=sampling,
+                             batch_size=batch_size)[0]
+
+
+# --------------------------------------------------------------------- importance sampling
+def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, samples: int, *,
+                              seed=0, batch_size: int | None = None,
+                              target: str | Sequence[str] = "failure") -> list[SamplingResult]:
+    """:func:`importance_sampling` for K limit states at once; ``centers`` is ``(K, dim)``
+    (or ``(dim,)`` for all), ``target`` one value or K values. Stacking and seeds as in
+    :func:`monte_carlo_batch` (one seed: the same standard-normal draws shifted to each
+    problem's centre)."""
+    K, dim, samples = _check_dims(K, dim, samples, min_samples=2)
+    C = np.asarray(centers, dtype=float)
+    if C.shape == (dim,):
+        C = np.broadcast_to(C, (K, dim))
+    if C.shape != (K, dim):
+        raise ValueError(f"centers must have shape ({dim},) or ({K}, {dim}), not {C.shape}")
+    if not np.all(np.isfinite(C)):
+        raise ValueError("importance-sampling centers must be finite")
+    targets = [target] * K if isinstance(target, str) else list(target)
+    if len(targets) != K or any(t not in ("failure", "safe") for t in targets):
+        raise ValueError("target must be 'failure' or 'safe' (one value or one per problem)")
+    batch_rows = _check_batch_size(batch_size) or min(max(K * samples, 1), DEFAULT_BATCH_ROWS)
+    seeds, shared = _seeds(seed, K)
+    cache: dict[str, np.ndarray] = {}
+
+    def draw(k: int) -> np.ndarray:
+        if shared and "z" in cache:
+            z = cache["z"]
+        else:
+            z = np.random.default_rng(seeds[k]).standard_normal((samples, dim))
+            if shared:
+                cache["z"] = z
+        return C[k] + z
+
+    def finish(k: int, v: np.ndarray, vals: np.ndarray, calls: int) -> SamplingResult:
+        c = C[k]
         bad = ~np.isfinite(vals)
         failed = bad | (vals < 0.0)
-        nonfinite += int(np.count_nonzero(bad))
-        failures += int(np.count_nonzero(failed))
-        mpp.update(u, failed)
-    pf = failures / samples
-    se = math.sqrt(pf * (1.0 - pf) / samples)
-    ci = wilson_interval(failures, samples)
-    method = "lhs" if sampling == "lhs" else "mcs"
-    return _sampling_result(
-        pf=pf, se=se, ci=ci, ci_method="wilson", design_point=mpp.u, n=samples,
-        failures=failures, calls=len(batches), nonfinite=nonfinite, method=method, seed=seed,
-        message=f"{method}: {failures} failures in {samples} samples",
-    )
+        failures = int(np.count_nonzero(failed))
+        counted = failed if targets[k] == "failure" else ~failed
+        terms = np.where(counted, np.exp(0.5 * float(c @ c) - v @ c), 0.0)
+        p = float(terms.mean())
+        se = float(terms.std(ddof=1)) / math.sqrt(samples)
+        lo, hi = max(0.0, p - Z95 * se), min(1.0, p + Z95 * se)
+        if targets[k] == "failure":
+            pf, ci = p, (lo, hi)
+        else:
+            pf, ci = 1.0 - p, (max(0.0, 1.0 - hi), min(1.0, 1.0 - lo))
+        cov = se / p if p > 0 else math.inf
+        return _sampling_result(
+            pf=pf, se=se, ci=ci, ci_method="normal", design_point=_most_probable(v, failed),
+            n=samples, failures=failures, calls=calls, nonfinite=int(np.count_nonzero(bad)),
+            method="is", seed=seeds[k],
+            message=(f"is: {failures} failures in {samples} samples, {targets[k]} probability "
+                     f"estimated with coefficient of variation {cov:.3g}"),
+        )
+
+    return _evaluate_stacked(g_batch, K, samples, draw, finish, batch_rows)
 
 
 def importance_sampling(g: Callable[[np.ndarray], np.ndarray], dim: int, center, samples: int,
-                        *, seed=None, batch_size: int | None = None) -> SamplingResult:
+                        *, seed=0, batch_size: int | None = None,
+                        target: str = "failure") -> SamplingResult:
     """Importance-sampling estimate of ``P_f`` with sampling density ``N(center, I)``.
 
     ``P_f ~ mean(1[g(v) < 0] w(v))`` with ``w(v) = phi(v) / phi(v - center)
@@ -183,45 +328,14 @@ def importance_sampling(g: Callable[[np.ndarray], np.ndarray], dim: int, center,
     ``P_f +- 1.96 std_error`` clipped to ``[0, 1]`` (``ci_method="normal"``). With
     ``center`` at the FORM design point a few hundred samples usually give a coefficient of
     variation of a few percent even for ``P_f ~ 1e-5``.
+
+    ``target="safe"`` estimates the safe probability ``P_s`` the same way and reports
+    ``P_f = 1 - P_s``: use it when the mean point fails (``beta < 0``, ``P_f > 1/2``),
+    where the failure indicator weighted around the design point has a huge variance.
     """
-    dim, samples = int(dim), int(samples)
-    if dim < 1 or samples < 2:
-        raise ValueError("dim must be >= 1 and samples >= 2")
     c = np.asarray(center, dtype=float).reshape(-1)
-    if c.shape != (dim,):
-        raise ValueError(f"center must have shape ({dim},), not {c.shape}")
-    rng = np.random.default_rng(seed)
-    half_c2 = 0.5 * float(c @ c)
-    batches = _batches(samples, batch_size)
-    count = 0
-    mean = 0.0
-    m2 = 0.0  # sum of squared deviations (Chan et al. merge of batch statistics)
-    failures = 0
-    nonfinite = 0
-    mpp = _MostProbable()
-    for a, b in batches:
-        v = c + rng.standard_normal((b - a, dim))
-        vals = _evaluate(g, v)
-        bad = ~np.isfinite(vals)
-        failed = bad | (vals < 0.0)
-        nonfinite += int(np.count_nonzero(bad))
-        failures += int(np.count_nonzero(failed))
-        mpp.update(v, failed)
-        terms = np.where(failed, np.exp(half_c2 - v @ c), 0.0)
-        nb = len(terms)
-        mb = float(terms.mean())
-        m2b = float(np.sum((terms - mb) ** 2))
-        delta = mb - mean
-        tot = count + nb
-        mean += delta * nb / tot
-        m2 += m2b + delta * delta * count * nb / tot
-        count = tot
-    pf = mean
-    se = math.sqrt(m2 / (count - 1) / count)
-    ci = (max(0.0, pf - Z95 * se), min(1.0, pf + Z95 * se))
-    cov = se / pf if pf > 0 else math.inf
-    return _sampling_result(
-        pf=pf, se=se, ci=ci, ci_method="normal", design_point=mpp.u, n=samples,
-        failures=failures, calls=len(batches), nonfinite=nonfinite, method="is", seed=seed,
-        message=f"is: {failures} failures in {samples} samples, coefficient of variation {cov:.3g}",
-    )
+    if c.shape != (int(dim),):
+        raise ValueError(f"center must have shape ({int(dim)},), not {c.shape}")
+    batch_size = _check_batch_size(batch_size) or max(int(samples), 1)
+    return importance_sampling_batch(lambda u, k: g(u), 1, dim, c[None, :], samples, seed=seed,
+                                     batch_size=batch_size, target=target)[0]

@@ -227,8 +227,102 @@ def test_non_finite_limit_state_is_reported_not_raised():
 
 
 def test_zero_gradient_is_reported():
-    r = form(lambda u: 1.0 + np.sum(u**2, axis=1), 2)
-    assert not r.converged and r.status == 5
+    flat = form(lambda u: np.ones(len(u)), 2)
+    assert not flat.converged and flat.status == 5 and "does not vary" in flat.message
+    # g = 1 + |u|^2 never fails. At the origin forward differences see a slope of
+    # exactly fd_step per variable, the line search cannot decrease the merit function,
+    # and the central differences it then switches to give exactly zero.
+    bowl = form(lambda u: 1.0 + np.sum(u**2, axis=1), 2)
+    assert not bowl.converged and bowl.status == 5 and "central differences" in bowl.message
+
+
+def test_forward_gradient_error_does_not_stop_a_tight_tolerance():
+    # forward differences put the HL-RF fixed point O(fd_step) off u* = (1, 2); with a
+    # tight tolerance the line search stalls there, FORM switches to central differences
+    # (exact for this quadratic g) and converges to the exact design point
+    g = Counting(parab)
+    r = form(g, 2, u0=np.array([0.0, 0.5]), tol=1e-10, stationarity_tol=1e-10)
+    assert r.converged, r.message
+    # 1 - cos(angle) <= 1e-10: the point is within |u*| * sqrt(2e-10) ~ 3e-5 of u*
+    np.testing.assert_allclose(r.design_point, [1.0, 2.0], atol=3e-5)
+    assert r.beta == pytest.approx(math.sqrt(5.0), abs=1e-9)
+    assert 2 * 2 in g.rows  # central stencils (2 dim points) were used
+    assert r.evaluations == g.points
+
+
+def noisy_parab(u):
+    """The paraboloid plus a 1e-7 ripple: smooth at the scale of fd_step = 1e-3 only up
+    to about 1e-7 / 1e-3 = 1e-4 in the gradient."""
+    return parab(u) + 1e-7 * np.sin(3e4 * u[:, 0] + 1.0) * np.sin(3e4 * u[:, 1] + 2.0)
+
+
+@pytest.mark.parametrize("fd_scheme", ["forward", "central"])
+def test_noise_below_the_stationarity_tolerance_stalls_and_says_so(fd_scheme):
+    r = form(noisy_parab, 2, u0=np.array([0.0, 0.5]), stationarity_tol=1e-12, fd_scheme=fd_scheme)
+    assert not r.converged and r.status == 6, r.message
+    assert "stalled on the limit state" in r.message
+    # it stopped early, next to the exact design point of the smooth part
+    assert r.iterations < 20
+    assert r.beta == pytest.approx(math.sqrt(5.0), abs=1e-6)
+    # the same problem with a stationarity tolerance above the noise converges
+    ok = form(noisy_parab, 2, u0=np.array([0.0, 0.5]), stationarity_tol=1e-6, fd_scheme=fd_scheme)
+    # angle <= sqrt(2e-6): |u| exceeds beta by at most about beta * angle^2 = 5e-6
+    assert ok.converged and ok.beta == pytest.approx(math.sqrt(5.0), abs=1e-5)
+
+
+def test_kinked_limit_state_is_not_reported_as_converged():
+    # safe set u1 >= 2 - 0.3 u2 and u1 >= 2 + 0.6 u2 (a parallel system); the origin
+    # fails and the nearest safe point is the kink (2, 0): beta = -2. Neither branch's
+    # foot point is safe, so HL-RF directions lead nowhere.
+    def kink(u):
+        return np.minimum(u[:, 0] - 2.0 + 0.3 * u[:, 1], u[:, 0] - 2.0 - 0.6 * u[:, 1])
+
+    for method in ("hlrf", "ihlrf"):
+        r = form(kink, 2, method=method)
+        assert r.g0 == -2.0
+        if r.converged:  # allowed only if right
+            assert r.beta == pytest.approx(-2.0, abs=1e-4)
+        else:
+            assert r.status in (1, 4, 6) and "not converged" in r.message or "maximum" in r.message
+
+
+def test_far_tail_stops_at_beta_max():
+    # g = 20 - u1 - 0.02 u1^2: beta = (sqrt(1 + 1.6) - 1) / 0.04 = 15.31 exactly
+    def far(u):
+        return 20.0 - u[:, 0] - 0.02 * u[:, 0] ** 2
+
+    exact = (math.sqrt(2.6) - 1.0) / 0.04
+    full = form(far, 2)
+    assert full.converged and full.beta == pytest.approx(exact, abs=1e-6)
+    cut = form(far, 2, beta_max=8.0)
+    assert not cut.converged and cut.status == 7 and "beta_max=8" in cut.message
+    assert cut.beta > 8.0 and cut.reliability == 1.0
+    assert cut.evaluations < full.evaluations
+
+
+def test_recentre_puts_the_centre_in_every_stencil_call():
+    g = Counting(yang_cubic)
+    r = form(g, 2, recentre=True)
+    assert r.converged, r.message
+    assert g.rows[0] == 1 + 1 + 2 or g.rows[0] == 1 + 2  # origin (is the centre) + stencil
+    assert set(g.rows[1:]) <= {2 + 1, 1}
+    assert r.beta == pytest.approx(form(yang_cubic, 2).beta, abs=5e-3)
+
+
+def test_g_scale_sets_the_limit_state_tolerance():
+    # g(0) = 1e-9: relative to |g(0)| the default tolerance would ask for |g| <= 1e-13
+    def near_zero(u):
+        return 1e-9 - 1e-3 * u[:, 0] - 1e-5 * u[:, 0] ** 2
+
+    exact = (1e-3 - math.sqrt(1e-6 + 4e-14)) / -2e-5  # root of the quadratic, ~1e-6
+    tight = form(near_zero, 2)
+    assert tight.converged and tight.beta == pytest.approx(exact, rel=1e-4)
+    # |g| <= tol * g_scale = 1e-7 holds at the origin already: beta = 0, which is within
+    # tol * g_scale / |grad g| = 1e-4 of the exact value
+    loose = form(near_zero, 2, g_scale=1e-3)
+    assert loose.converged and loose.beta == 0.0 and loose.evaluations < tight.evaluations
+    with pytest.raises(ValueError):
+        form(near_zero, 2, g_scale=0.0)
 
 
 def test_result_is_json_ready_and_readable():
@@ -251,6 +345,10 @@ def test_invalid_options_raise():
         form(parab, 2, fd_scheme="backward")
     with pytest.raises(ValueError):
         form(lambda u: np.zeros(len(u) + 1), 2)
+    with pytest.raises(ValueError):
+        form(parab, 2, beta_max=-1.0)
+    with pytest.raises(ValueError):
+        form(parab, 2, step_tol=-1.0)
 
 
 # ------------------------------------------------------------------------------ batch
