@@ -165,7 +165,9 @@ def hypervolume(F: np.ndarray, ideal: np.ndarray, nadir: np.ndarray) -> float:
     if F.shape[1] == 1:
         f = (F[:, 0].min() - ideal[0]) / (nadir[0] - ideal[0])
         return float(max(0.0, HV_REFERENCE - f))
-    ind = HV(ref_point=np.full(F.shape[1], HV_REFERENCE), ideal=ideal, nadir=nadir, norm_ref_point=False)
+    # zero_to_one: pymoo normalises F by ideal/nadir only when asked to
+    ind = HV(ref_point=np.full(F.shape[1], HV_REFERENCE), ideal=ideal, nadir=nadir, norm_ref_point=False,
+             zero_to_one=True)
     return float(ind(F))
 
 

@@ -93,3 +93,16 @@ def test_evaluator_faults_are_one_line_errors():
     pb = RBDOProblem(spec, lambda X: {k: np.zeros(len(X) + 1) for k in spec.required})
     with pytest.raises(ValueError, match="values of"):
         pb.evaluate(np.full((2, 3), 0.5))
+
+
+def test_hypervolume_by_hand():
+    from flexrbo_ros.optimisation.driver import hypervolume
+
+    ideal, nadir = np.array([1.0, 10.0]), np.array([3.0, 20.0])
+    # normalised points (0.2, 0.6), (0.5, 0.3) and a dominated (0.6, 0.7); reference 1.1:
+    # (1.1-0.2)(1.1-0.6) + (1.1-0.5)(0.6-0.3) = 0.45 + 0.18
+    F = ideal + np.array([[0.2, 0.6], [0.5, 0.3], [0.6, 0.7]]) * (nadir - ideal)
+    assert hypervolume(F, ideal, nadir) == pytest.approx(0.63, rel=1e-12)
+    assert hypervolume(F[:0], ideal, nadir) == 0.0
+    assert hypervolume(np.array([[2.0]]), ideal[:1], nadir[:1]) == pytest.approx(0.6)
+    assert hypervolume(np.array([[9.0, 9.0]]) * 10, ideal, nadir) == 0.0  # beyond the reference
