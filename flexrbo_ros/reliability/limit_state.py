@@ -1,0 +1,258 @@
+"""The manipulator's limit state and the reliability of K designs at once (paper Sect. 3).
+
+``G(x_d, u) = delta_u - delta(x_d, u)`` [m] (decision D8): ``delta`` is the peak tip
+vibration of :func:`flexrbo_ros.model.dynamics.tip_vibration`, ``delta_u =
+params.limits.vibration``; ``G >= 0`` is safe and ``R_f = P(G >= 0)``. ``u`` is the
+standard-normal vector of the uncertainty model (D9 ``lumped``: ``[u_E, u_rho, u_mp]``;
+D10 ``field``: the KL coefficients of ``E(x)`` and ``rho(x)`` and ``u_mp``).
+
+:func:`design_reliability` evaluates K designs with one method. Their limit states are
+one function ``g_batch(u, k_index)``: every call of the generic engine (all the
+finite-difference and line-search points of all still-active FORM problems, or the
+stacked samples of all K designs) is ONE call of the model, which vectorises over rows
+and chunks internally. That is what makes a population of 45 designs cheap to assess.
+
+Defaults for FORM on this limit state (:data:`FORM_DEFAULTS`) differ from the generic
+ones because ``delta`` is a maximum over time found by a peak search: it is accurate to
+about ``1e-4`` relative rather than to round-off, depends slightly on the other rows of
+its call (the search grid follows the batch), and has kinks where the accelerating and
+braking peaks swap. So: central differences with a step of ``0.1`` in standard-normal
+units (``delta`` changes by about 0.5 % over it, far above that noise, while steps much
+longer straddle the kinks; measured over 40 designs, steps of 0.02 to 0.25 give the same
+reliabilities, 0.1 converges most often); the limit-state tolerance ``5e-4 * delta_u``,
+about the noise level of ``delta`` (so ``beta`` is uncertain by about 0.01)
+(``g_scale = delta_u``: ``G(0)`` is close to zero for designs near 50 % reliability);
+``stationarity_tol = 1e-3`` (relative error of ``|beta|`` about ``1e-3``); ``step_tol =
+1e-3``; and ``beta_max = 8`` (beyond it ``R`` is 0 or 1 to within ``6e-16``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from flexrbo_ros.model.dynamics import FIDELITIES, tip_vibration
+from flexrbo_ros.model.parameters import ManipulatorParameters, validate_designs
+from flexrbo_ros.model.uncertainty import UNCERTAINTY_MODES, UncertaintyModel
+from flexrbo_ros.reliability.form import form_batch
+from flexrbo_ros.reliability.result import FormResult, SamplingResult
+from flexrbo_ros.reliability.sampling import importance_sampling_batch, monte_carlo_batch
+
+__all__ = ["ManipulatorLimitState", "design_reliability", "METHODS", "FORM_DEFAULTS"]
+
+#: methods of :func:`design_reliability`: FORM, plain Monte Carlo, Latin hypercube MCS
+#: (the paper's), importance sampling around the FORM design point.
+METHODS = ("form", "mcs", "lhs", "is")
+#: FORM options used for the manipulator unless overridden (see the module docstring).
+FORM_DEFAULTS: dict[str, Any] = {
+    "fd_scheme": "central", "fd_step": 0.1, "tol": 5e-4, "stationarity_tol": 1e-3,
+    "step_tol": 1e-3, "beta_max": 8.0,
+}
+#: default number of samples per design of the sampling methods (the paper's Table 2).
+DEFAULT_SAMPLES = {"mcs": 15000, "lhs": 15000, "is": 2000}
+
+Result = FormResult | SamplingResult
+
+
+class ManipulatorLimitState:
+    """``G(x_d, u) = delta_u - delta(x_d, u)`` [m] for K designs, in standard-normal space.
+
+    Parameters
+    ----------
+    designs
+        ``(K, 3)`` (or ``(3,)``) designs ``x_d = [I_m1, h, b]``; validated (finite, > 0).
+    params
+        Model parameters (default :class:`ManipulatorParameters()`).
+    uncertainty
+        ``"lumped"`` (D9, ``dim = 3``) or ``"field"`` (D10, KL fields).
+    fidelity
+        ``"linear"`` (exact modal response) or ``"nonlinear"`` (Eq. 9 integrated).
+    model_options
+        Passed to :func:`tip_vibration` (peak search or integrator settings).
+
+    Calling ``ls(u, k_index)`` with ``u`` ``(N, dim)`` and ``k_index`` ``(N,)`` returns
+    the ``(N,)`` values of ``G`` for row n of ``u`` at design ``k_index[n]`` in ONE model
+    call (``k_index`` may be omitted when K = 1). ``evaluations`` and ``calls`` count the
+    model runs (rows) and the model calls made through this object.
+    """
+
+    def __init__(self, designs, params: ManipulatorParameters | None = None, *,
+                 uncertainty: str = "lumped", fidelity: str = "linear",
+                 model_options: Mapping[str, Any] | None = None):
+        if uncertainty not in UNCERTAINTY_MODES:
+            raise ValueError(f"uncertainty must be one of {UNCERTAINTY_MODES}, got {uncertainty!r}")
+        if fidelity not in FIDELITIES:
+            raise ValueError(f"fidelity must be one of {FIDELITIES}, got {fidelity!r}")
+        self.designs = validate_designs(designs)
+        self.params = params if params is not None else ManipulatorParameters()
+        if not isinstance(self.params, ManipulatorParameters):
+            raise TypeError("params must be a ManipulatorParameters")
+        self.uncertainty = uncertainty
+        self.fidelity = fidelity
+        self.model_options = dict(model_options or {})
+        self.model = UncertaintyModel(self.params, uncertainty)
+        self.limit = float(self.params.limits.vibration)
+        self.evaluations = 0
+        self.calls = 0
+
+    @property
+    def K(self) -> int:
+        """Number of designs."""
+        return int(self.designs.shape[0])
+
+    @property
+    def dim(self) -> int:
+        """Number of standard-normal variables."""
+        return int(self.model.dim)
+
+    @property
+    def names(self) -> list[str]:
+        """Names of the standard-normal variables (the uncertain inputs)."""
+        return list(self.model.names)
+
+    def delta(self, u, k_index=None) -> np.ndarray:
+        """The vibration measure ``delta`` [m] of the rows (one model call)."""
+        u = np.asarray(u, dtype=float)
+        if u.ndim != 2 or u.shape[1] != self.dim:
+            raise ValueError(f"u must have shape (N, {self.dim}), got {u.shape}")
+        if k_index is None:
+            if self.K != 1:
+                raise ValueError(f"k_index is required with K={self.K} designs")
+            k_index = np.zeros(len(u), dtype=int)
+        k_index = np.asarray(k_index, dtype=int).reshape(-1)
+        if k_index.shape != (len(u),):
+            raise ValueError(f"k_index must have {len(u)} entries, got {k_index.size}")
+        if len(u) == 0:
+            return np.empty(0)
+        if k_index.min() < 0 or k_index.max() >= self.K:
+            raise ValueError(f"k_index out of range for K={self.K} designs")
+        self.calls += 1
+        self.evaluations += len(u)
+        return tip_vibration(self.designs[k_index], self.params, u, uncertainty=self.uncertainty,
+                             fidelity=self.fidelity, **self.model_options)
+
+    def __call__(self, u, k_index=None) -> np.ndarray:
+        return self.limit - self.delta(u, k_index)
+
+    def for_design(self, k: int):
+        """``g(u)`` of design k alone (the single-problem signature of the engine)."""
+        if not 0 <= int(k) < self.K:
+            raise ValueError(f"design index {k} out of range for K={self.K}")
+        return lambda u: self(u, np.full(len(np.atleast_2d(u)), int(k), dtype=int))
+
+    def physical(self, u) -> tuple[list[str], np.ndarray]:
+        """Physical values of standard-normal points (see :meth:`UncertaintyModel.physical`)."""
+        return self.model.physical(np.atleast_2d(np.asarray(u, dtype=float)))
+
+
+def _annotate(results: list[Result], ls: ManipulatorLimitState) -> list[Result]:
+    for k, r in enumerate(results):
+        r.design = ls.designs[k].copy()
+        r.variable_names = ls.names
+        if r.design_point is not None:
+            names, values = ls.physical(r.design_point)
+            r.physical_names, r.design_point_physical = list(names), values[0].copy()
+    return results
+
+
+def design_reliability(
+    designs,
+    params: ManipulatorParameters | None = None,
+    *,
+    method: str = "form",
+    samples: int | None = None,
+    seed=0,
+    fidelity: str = "linear",
+    uncertainty: str = "lumped",
+    batch_size: int | None = None,
+    model_options: Mapping[str, Any] | None = None,
+    limit_state: ManipulatorLimitState | None = None,
+    **form_options,
+) -> list[Result]:
+    """Reliability ``R_f = P(G >= 0)`` of K designs (paper Eqs. 26-27, D8), batched.
+
+    Parameters
+    ----------
+    designs
+        ``(K, 3)`` designs ``[I_m1, h, b]`` (a single ``(3,)`` design gives a list of one).
+    method
+        ``"form"`` (improved HL-RF; all K problems advance together, one model call per
+        round), ``"lhs"`` (the paper's MCS: Latin hypercube), ``"mcs"`` (plain random
+        sampling) or ``"is"`` (FORM, then importance sampling around each design point;
+        a design whose mean point fails estimates its safe probability instead).
+    samples
+        Samples per design of the sampling methods (default 15,000 for ``mcs``/``lhs``,
+        2,000 for ``is``). Not allowed with ``form``.
+    seed
+        Seed of every random draw (default 0). One seed gives every design the same
+        samples (common random numbers); a sequence gives one seed per design.
+    fidelity, uncertainty, model_options
+        Model settings (see :class:`ManipulatorLimitState`).
+    batch_size
+        Maximum model rows per call for the sampling methods (default ``2**18``).
+    limit_state
+        Use this limit-state object (e.g. to read its model-run counters) instead of
+        building one from ``designs`` and the model settings.
+    form_options
+        Options of :func:`flexrbo_ros.reliability.form` (``max_evaluations``, ``tol``,
+        ``fd_step``, ``method="hlrf"`` via ``form_method``, ``multistart``, ...);
+        :data:`FORM_DEFAULTS` otherwise.
+
+    Returns
+    -------
+    list of FormResult or SamplingResult, one per design, with ``design``,
+    ``variable_names`` and the design point in physical units
+    (``physical_names``, ``design_point_physical``). ``evaluations`` counts the model
+    runs of that design (for ``is``: FORM's plus the samples; ``iterations`` is then
+    FORM's).
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    ls = limit_state if limit_state is not None else ManipulatorLimitState(
+        designs, params, uncertainty=uncertainty, fidelity=fidelity, model_options=model_options)
+    if method == "form" and samples is not None:
+        raise ValueError("samples is only used by the sampling methods (mcs, lhs, is), not by form")
+    if method != "form":
+        samples = DEFAULT_SAMPLES[method] if samples is None else samples
+        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
+            raise ValueError(f"samples must be an integer >= 2, got {samples!r}")
+    if method in ("mcs", "lhs"):
+        sampling = "lhs" if method == "lhs" else "random"
+        res = monte_carlo_batch(ls, ls.K, ls.dim, int(samples), seed=seed, sampling=sampling,
+                                batch_size=batch_size)
+        return _annotate(res, ls)
+
+    opts = dict(FORM_DEFAULTS)
+    if "form_method" in form_options:
+        form_options["method"] = form_options.pop("form_method")
+    opts.update(form_options)
+    opts.setdefault("g_scale", ls.limit)
+    opts.setdefault("seed", seed)
+    fres = form_batch(ls, ls.K, ls.dim, **opts)
+    if method == "form":
+        return _annotate(fres, ls)
+
+    centers = np.zeros((ls.K, ls.dim))
+    targets = []
+    for k, r in enumerate(fres):
+        if r.design_point is not None and np.all(np.isfinite(r.design_point)):
+            centers[k] = r.design_point
+        targets.append("safe" if (np.isfinite(r.g0) and r.g0 < 0) else "failure")
+    res = importance_sampling_batch(ls, ls.K, ls.dim, centers, int(samples), seed=seed,
+                                    batch_size=batch_size, target=targets)
+    for r, f in zip(res, fres):
+        r.evaluations += f.evaluations
+        r.iterations = f.iterations
+        note = "" if f.converged else f" (FORM did not converge: {f.message}; sampled around its last iterate)"
+        r.message = f"FORM ({f.evaluations} runs, beta={f.beta:.4g}) then " + r.message + note
+    return _annotate(res, ls)
+
+
+def timed_design_reliability(*args, **kwargs) -> tuple[list[Result], float]:
+    """:func:`design_reliability` and its wall time [s] (for the CLI and the benches)."""
+    t = time.perf_counter()
+    out = design_reliability(*args, **kwargs)
+    return out, time.perf_counter() - t
