@@ -237,6 +237,7 @@ class LinearResponse:
         candidates: int = 3,
         local_points: int = 12,
         newton_iterations: int = 4,
+        grid_elements: int = 250_000,
     ) -> tuple[np.ndarray, np.ndarray]:
         """``delta = max |u_tip(t)|`` over ``[t_start, t_end]`` (D8) and its time [s], (S,) each.
 
@@ -247,14 +248,15 @@ class LinearResponse:
            (all modes), and the best point is polished by Newton steps on ``u' = 0``,
            kept inside its sub-cell. The window ends are candidates too.
         The result is the exact local maximum to round-off; the tests compare it with a
-        brute-force scan of the exact response.
+        brute-force scan of the exact response. Samples are processed in blocks of about
+        ``grid_elements`` grid values (cache-sized: larger blocks are slower, not faster).
         """
         S = self.omega.shape[0]
         period = 2 * np.pi / np.max(self.omega_d[:, 0])
         n = max(int(np.ceil((t_end - t_start) / period * points_per_period)) + 1, 3)
         grid = np.linspace(t_start, t_end, n)
         h = grid[1] - grid[0]
-        chunk = max(1, int(60000 // (n * max(1, search_modes))))
+        chunk = max(1, int(grid_elements // n))
         best = np.empty(S)
         best_t = np.empty(S)
         k = min(candidates, n - 2)
@@ -279,7 +281,11 @@ class LinearResponse:
                 bump = np.where(curv > 0, (right - left) ** 2 / (8 * curv), 0.0)
             vertex[:, 1:-1] += np.minimum(bump, np.abs(right - left))
             vertex = np.where(is_peak, vertex, -1.0)
-            idx = np.argpartition(vertex, n - k, axis=1)[:, n - k :]
+            idx = np.empty((R, k), dtype=np.intp)
+            ar = np.arange(R)
+            for c in range(k):  # k argmax passes: much faster than argpartition here
+                idx[:, c] = np.argmax(vertex, axis=1)
+                vertex[ar, idx[:, c]] = -2.0
             # local exact scan around every candidate: (R, k * local_points)
             t = np.clip(grid[idx][:, :, None] + offsets, t_start, t_end).reshape(R, -1)
             val = np.abs(self._tip_at(t, rows, derivatives=False)["u"])

@@ -1,0 +1,51 @@
+"""``flexrbo evaluate``: the Table 1 objectives and constraints of one design, in-process."""
+
+from __future__ import annotations
+
+import argparse
+
+from .common import add_design_argument, add_model_arguments, design_from_args, model_parameters, print_json, print_table
+
+UNITS = {
+    "mass": "kg",
+    "actuator_power": "W",
+    "static_tip_deflection": "m",
+    "omega1": "rad/s",
+    "omega2": "rad/s",
+    "sigma_omega1": "rad/s",
+    "residual_vibration": "m",
+}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_design_argument(p)
+    p.add_argument("--sigma-samples", type=int, default=100, metavar="N",
+                   help="n_s, samples for sigma_omega1 (default 100, as in the paper)")
+    p.add_argument("--sigma-method", choices=("samples", "first-order"), default="samples",
+                   help="sigma_omega1 from LHS samples or a first-order estimate")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sigma_omega1 samples")
+    p.add_argument("--uncertainty", choices=("lumped", "field"), default="lumped",
+                   help="uncertain inputs: lumped E, rho, m_p (D9) or KL random fields (D10)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_model_arguments(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    from flexrbo_ros.model.objectives import evaluate
+
+    params = model_parameters(args)
+    x = design_from_args(args)
+    rec = evaluate(x, params, sigma_samples=args.sigma_samples, seed=args.seed, uncertainty=args.uncertainty,
+                   sigma_method=args.sigma_method).record(0)
+    if args.json:
+        print_json(rec)
+        return 0
+    rows = [("design [I_m1 kg m^2, h m, b m]", " ".join(f"{v:.6g}" for v in rec["design"]))]
+    rows += [(f"{k} [{u}]", f"{rec[k]:.6g}") for k, u in UNITS.items()]
+    rows += [("h1 = y_t - y_u [m]", f"{rec['constraints']['h1']:.6g}"),
+             ("h2 = omega_l - omega1 [rad/s]", f"{rec['constraints']['h2']:.6g}"),
+             ("feasible", str(rec["feasible"])), ("within_bounds", str(rec["within_bounds"]))]
+    print_table(rows)
+    if not rec["within_bounds"]:
+        print("note: the design lies outside the optimisation bounds of Table 6")
+    return 0

@@ -1,0 +1,145 @@
+"""``flexrbo simulate``: the manoeuvre over parameter samples, CSV time series and plots
+(tip deflection envelope, Fig. 7a; FRF envelope, Fig. 7b), in-process."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from .common import CLIError, add_design_argument, add_model_arguments, design_from_args, model_parameters, print_json, write_atomic
+
+MAX_SAMPLES = 100000
+FRF_MAX_OMEGA = 4000.0  #: [rad/s] upper end of the FRF grid (covers omega_1 and omega_2)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_design_argument(p)
+    p.add_argument("--samples", type=int, default=1, metavar="N",
+                   help="parameter samples (1 = the mean inputs only; default 1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the LHS samples")
+    p.add_argument("--fidelity", choices=("nonlinear", "linear"), default="nonlinear",
+                   help="nonlinear Eq. 9 (implicit midpoint) or exact linear modal solution")
+    p.add_argument("--uncertainty", choices=("lumped", "field"), default="lumped")
+    p.add_argument("--dt", type=float, default=2.5e-4, help="output (and integration) time step [s]")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for simulation.csv, frf.csv and the plots")
+    p.add_argument("--no-plots", action="store_true", help="write the CSV files only")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    add_model_arguments(p)
+
+
+def _histories(x, params, u, fidelity, dt, uncertainty):
+    import numpy as np
+
+    from flexrbo_ros.model import manoeuvre as mv
+    from flexrbo_ros.model.dynamics import build_system, linear_response
+    from flexrbo_ros.model.nonlinear_response import integrate
+
+    system = build_system(x, params, u, uncertainty)
+    t_end = mv.window(params.manoeuvre)[1]
+    if fidelity == "nonlinear":
+        r = integrate(system, dt=dt, t_end=t_end)
+        return system, r.t, {"phi": r.phi, "phi_dot": r.phid, "tau": r.tau, "u_tip": r.u}
+    t = np.linspace(0.0, t_end, int(np.ceil(t_end / dt)) + 1)
+    r = linear_response(system).evaluate(t, hub=True)
+    tau = mv.torque(params.manoeuvre, t, system.torque_scale)
+    return system, t, {"phi": r["phi"], "phi_dot": r["phid"], "tau": tau, "u_tip": r["u"]}
+
+
+def _csv(header, columns) -> str:
+    import io
+
+    import numpy as np
+
+    buf = io.StringIO()
+    np.savetxt(buf, np.column_stack(columns), delimiter=",", header=",".join(header), comments="", fmt="%.9e")
+    return buf.getvalue()
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from flexrbo_ros.model import manoeuvre as mv
+    from flexrbo_ros.model.modal import frf
+    from flexrbo_ros.model.uncertainty import UncertaintyModel, standard_normal_samples
+
+    if not 1 <= args.samples <= MAX_SAMPLES:
+        raise CLIError(f"--samples must be between 1 and {MAX_SAMPLES}, got {args.samples}")
+    if not (np.isfinite(args.dt) and 0 < args.dt <= 0.01):
+        raise CLIError(f"--dt must be in (0, 0.01] s, got {args.dt}")
+    params = model_parameters(args)
+    x = design_from_args(args)
+    dim = UncertaintyModel(params, args.uncertainty).dim
+    u = np.zeros((1, dim))
+    if args.samples > 1:
+        u = np.vstack([u, standard_normal_samples(args.samples, dim, args.seed)])
+    X = np.repeat(x, len(u), axis=0)
+    system, t, h = _histories(X, params, u, args.fidelity, args.dt, args.uncertainty)
+    os.makedirs(args.out, exist_ok=True)
+    # mean-input history first, then the envelope (min, max) of u_tip over the samples
+    uu = h["u_tip"]
+    header = ["t", "phi", "phi_dot", "tau", "u_tip", "u_tip_min", "u_tip_max"]
+    cols = [t, h["phi"][0], h["phi_dot"][0], h["tau"][0], uu[0], uu[1:].min(0) if len(u) > 1 else uu[0],
+            uu[1:].max(0) if len(u) > 1 else uu[0]]
+    files = [os.path.join(args.out, "simulation.csv")]
+    write_atomic(files[0], _csv(header, cols))
+    w = np.linspace(1.0, FRF_MAX_OMEGA, 4000)
+    H = frf(system.matrices, w, params.damping)
+    mag = np.abs(H["tip"])
+    fr_cols = [w, mag[0], mag[1:].min(0) if len(u) > 1 else mag[0], mag[1:].max(0) if len(u) > 1 else mag[0]]
+    files.append(os.path.join(args.out, "frf.csv"))
+    write_atomic(files[1], _csv(["omega", "tip_receptance", "tip_receptance_min", "tip_receptance_max"], fr_cols))
+    t0, t1 = mv.window(params.manoeuvre)
+    sel = (t >= t0) & (t <= t1)
+    delta = np.max(np.abs(uu[:, sel]), axis=1)
+    if not args.no_plots:
+        files += _plots(args.out, t, uu, w, mag)
+    summary = {
+        "design": x[0], "fidelity": args.fidelity, "samples": int(args.samples), "seed": args.seed,
+        "delta_mean_inputs": delta[0], "delta_min": delta[1:].min() if len(u) > 1 else delta[0],
+        "delta_max": delta[1:].max() if len(u) > 1 else delta[0],
+        "reliability_of_samples": float(np.mean(delta[1:] <= params.limits.vibration)) if len(u) > 1 else None,
+        "files": files,
+    }
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"delta at the mean inputs: {summary['delta_mean_inputs']:.6g} m "
+              f"(limit {params.limits.vibration:g} m); wrote {', '.join(files)}")
+    return 0
+
+
+def _plots(out, t, uu, w, mag) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    fig, ax = plt.subplots(figsize=(7, 4))
+    if len(uu) > 1:
+        ax.fill_between(t, uu[1:].min(0) * 1e3, uu[1:].max(0) * 1e3, color="tab:blue", alpha=0.3, label="envelope of samples")
+    ax.plot(t, uu[0] * 1e3, color="k", lw=1, label="mean inputs")
+    ax.set(xlabel="t [s]", ylabel="tip deflection u_tip [mm]", title="Tip deflection (cf. paper Fig. 7a)")
+    ax.legend()
+    fig.tight_layout()
+    files.append(os.path.join(out, "tip_deflection.png"))
+    _savefig(fig, files[-1])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    if len(mag) > 1:
+        ax.fill_between(w, mag[1:].min(0), mag[1:].max(0), color="tab:orange", alpha=0.3, label="envelope of samples")
+    ax.semilogy(w, mag[0], color="k", lw=1, label="mean inputs")
+    ax.set(xlabel="omega [rad/s]", ylabel="|H_tip| [m/(N m)]", title="FRF torque to tip deflection (cf. Fig. 7b)")
+    ax.legend()
+    fig.tight_layout()
+    files.append(os.path.join(out, "frf.png"))
+    _savefig(fig, files[-1])
+    plt.close("all")
+    return files
+
+
+def _savefig(fig, path):
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    write_atomic(path, buf.getvalue())

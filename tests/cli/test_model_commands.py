@@ -1,0 +1,74 @@
+"""`flexrbo evaluate` and `flexrbo simulate`, in-process: output equals the library, bad
+input is one line on stderr with exit status 2."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from flexrbo_ros.cli.main import main
+from flexrbo_ros.model import objectives
+from flexrbo_ros.model.parameters import ManipulatorParameters
+
+DESIGN = ["2e-5", "0.0025", "0.029"]
+
+
+def run_json(capsys, *argv):
+    assert main(list(argv)) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_evaluate_json_equals_the_library(capsys):
+    out = run_json(capsys, "evaluate", "--design", *DESIGN, "--json")
+    ref = objectives.evaluate(np.array([[2e-5, 0.0025, 0.029]]), ManipulatorParameters()).record(0)
+    assert set(out) >= {"mass", "actuator_power", "static_tip_deflection", "omega1", "omega2", "sigma_omega1",
+                        "residual_vibration", "constraints", "feasible", "within_bounds"}
+    for k in ("mass", "actuator_power", "omega1", "sigma_omega1", "residual_vibration"):
+        assert out[k] == pytest.approx(ref[k], rel=1e-12)
+    assert out["constraints"] == pytest.approx(ref["constraints"])
+
+
+def test_evaluate_takes_overrides_and_yaml(capsys, tmp_path):
+    y = tmp_path / "p.yaml"
+    y.write_text("manoeuvre:\n  angle: 0.5\n")
+    a = run_json(capsys, "evaluate", "--design", *DESIGN, "--json", "--params", str(y))
+    b = run_json(capsys, "evaluate", "--design", *DESIGN, "--json", "--set", "manoeuvre.angle=0.5")
+    c = run_json(capsys, "evaluate", "--design", *DESIGN, "--json")
+    assert a["residual_vibration"] == pytest.approx(b["residual_vibration"], rel=1e-12)
+    # delta is linear in the slew angle for the linear model
+    assert a["residual_vibration"] == pytest.approx(0.5 * c["residual_vibration"], rel=1e-6)
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["evaluate", "--design", "2e-5", "-0.001", "0.029"], "thickness"),
+    (["evaluate", "--design", "2e-5", "nan", "0.029"], "thickness"),
+    (["evaluate", "--design", *DESIGN, "--set", "material.density=-3"], "density"),
+    (["evaluate", "--design", *DESIGN, "--set", "nosuch.x=1"], "nosuch"),
+    (["evaluate", "--design", *DESIGN, "--set", "novalue"], "GROUP.NAME=VALUE"),
+    (["evaluate", "--design", *DESIGN, "--params", "/nonexistent.yaml"], "nonexistent"),
+    (["simulate", "--design", *DESIGN, "--samples", "0", "--out", "/tmp/x"], "--samples"),
+])
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("flexrbo: error:") and err.count("\n") == 1 and needle in err
+    assert "Traceback" not in err
+
+
+def test_simulate_writes_histories_with_envelopes_and_plots(capsys, tmp_path):
+    out = run_json(capsys, "simulate", "--design", *DESIGN, "--samples", "6", "--fidelity", "linear",
+                   "--dt", "1e-3", "--out", str(tmp_path), "--json")
+    with open(tmp_path / "simulation.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert set(rows[0]) == {"t", "phi", "phi_dot", "tau", "u_tip", "u_tip_min", "u_tip_max"}
+    t = np.array([float(r["t"]) for r in rows])
+    lo, hi = (np.array([float(r[k]) for r in rows]) for k in ("u_tip_min", "u_tip_max"))
+    assert np.all(lo <= hi)
+    assert t[-1] == pytest.approx(1.5)
+    # rest-to-rest: the hub ends at the slew angle, at rest
+    phi = np.array([float(r["phi"]) for r in rows])
+    assert phi[-1] == pytest.approx(ManipulatorParameters().manoeuvre.angle, rel=1e-3)
+    for name in ("tip_deflection.png", "frf.png", "frf.csv"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert out["delta_min"] <= out["delta_max"]
