@@ -183,8 +183,10 @@ class SamplingResult(_ResultMixin):
     ci_method
         How ``ci95`` was computed: ``"wilson"`` (score interval) or ``"normal"``.
     design_point
-        The most probable failure sample (failed sample with the smallest ``|u|``), or
-        ``None`` if no sample failed. Its norm is an upper bound on FORM's ``|u*|``.
+        The sample nearest the origin on the far side of the limit state (the failed
+        sample with the smallest ``|u|``; the safe one if the sample nearest the origin
+        fails), or ``None`` if there is none: an estimate of FORM's ``u*`` whose norm is
+        an upper bound on ``|beta|``.
     importance_factors
         Always ``None``: sampling does not estimate them (use FORM).
     samples, failures, evaluations

@@ -121,11 +121,15 @@ def _sampling_result(*, pf: float, se: float, ci: tuple[float, float], ci_method
 
 
 def _most_probable(u: np.ndarray, failed: np.ndarray) -> np.ndarray | None:
-    """The failed sample nearest the origin (None if none failed)."""
-    if not np.any(failed):
+    """The sample nearest the origin on the far side of the limit state: the failed one if
+    the sample nearest the origin is safe (the usual case), else the safe one (the mean
+    point fails); None if there is no such sample. An estimate of the FORM design point."""
+    r2 = np.einsum("ij,ij->i", u, u)
+    far = ~failed if failed[int(np.argmin(r2))] else failed
+    if not np.any(far):
         return None
-    uf = u[failed]
-    return uf[int(np.argmin(np.einsum("ij,ij->i", uf, uf)))].copy()
+    idx = np.flatnonzero(far)
+    return u[idx[int(np.argmin(r2[idx]))]].copy()
 
 
 def _check_batch_size(batch_size: int | None) -> int | None:

@@ -1,0 +1,114 @@
+"""``flexrbo reliability``: R_f = P(delta <= delta_u) of one design (paper Sect. 3), in-process.
+
+Methods: ``form`` (improved HL-RF), ``lhs`` (the paper's MCS: Latin hypercube), ``mcs``
+(plain random sampling), ``is`` (FORM, then importance sampling around its design point).
+Every random draw is seeded (``--seed``, default 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from .common import CLIError, add_design_argument, add_model_arguments, design_from_args, model_parameters, print_json, print_table
+
+METHODS = ("form", "mcs", "lhs", "is")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_design_argument(p)
+    p.add_argument("--method", choices=METHODS, default="form",
+                   help="form (default), mcs (plain Monte Carlo), lhs (Latin hypercube MCS, the paper's), "
+                   "is (FORM then importance sampling)")
+    p.add_argument("--samples", type=int, metavar="N",
+                   help="samples of mcs/lhs/is (default 15000 for mcs and lhs, 2000 for is)")
+    p.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
+    p.add_argument("--fidelity", choices=("linear", "nonlinear"), default="linear",
+                   help="linearised model solved exactly (default) or the nonlinear Eq. 9 integrated")
+    p.add_argument("--uncertainty", choices=("lumped", "field"), default="lumped",
+                   help="uncertain inputs: lumped E, rho, m_p (D9) or KL random fields (D10)")
+    p.add_argument("--max-evaluations", type=int, metavar="N",
+                   help="FORM budget of model runs (default: none); FORM stops and says so when reached")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_model_arguments(p)
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.samples is not None:
+        if args.method == "form":
+            raise CLIError("--samples is for --method mcs, lhs or is; FORM does not sample")
+        if args.samples < 2:
+            raise CLIError(f"--samples must be at least 2, got {args.samples}")
+    if args.max_evaluations is not None:
+        if args.method not in ("form", "is"):
+            raise CLIError("--max-evaluations is a FORM budget (--method form or is)")
+        if args.max_evaluations < 1:
+            raise CLIError(f"--max-evaluations must be at least 1, got {args.max_evaluations}")
+
+
+def record(result, method: str, elapsed_s: float) -> dict:
+    """The fields of the issue (plus a few more) as plain Python."""
+    from flexrbo_ros.reliability.result import to_jsonable
+
+    sampling = method != "form"
+    rec = {
+        "method": method,
+        "design": result.design,
+        "reliability": result.reliability,
+        "beta": result.beta,
+        "failure_probability": result.failure_probability,
+        "model_evaluations": result.evaluations,
+        "converged": result.converged,
+        "message": result.message,
+        "design_point": result.design_point,
+        "design_point_physical": (dict(zip(result.physical_names, result.design_point_physical))
+                                  if result.design_point_physical is not None else None),
+        "variable_names": result.variable_names,
+        "importance_factors": result.importance_factors,
+        "std_error": result.std_error if sampling else None,
+        "ci95": result.ci95 if sampling else None,
+        "reliability_ci95": result.reliability_ci95 if sampling else None,
+        "samples": result.samples if sampling else None,
+        "iterations": result.iterations,
+        "elapsed_s": elapsed_s,
+    }
+    return to_jsonable(rec)
+
+
+def run(args: argparse.Namespace) -> int:
+    _check(args)
+    params = model_parameters(args)
+    x = design_from_args(args)
+    from flexrbo_ros.reliability import design_reliability
+
+    options = {} if args.max_evaluations is None else {"max_evaluations": args.max_evaluations}
+    t = time.perf_counter()
+    result = design_reliability(x, params, method=args.method, samples=args.samples, seed=args.seed,
+                                fidelity=args.fidelity, uncertainty=args.uncertainty, **options)[0]
+    rec = record(result, args.method, time.perf_counter() - t)
+    if args.json:
+        print_json(rec)
+        return 0
+
+    def num(v, fmt=".6g"):
+        return "n/a" if v is None else format(v, fmt)
+
+    rows = [
+        ("design [I_m1 kg m^2, h m, b m]", " ".join(f"{v:.6g}" for v in rec["design"])),
+        ("method", rec["method"] + ("" if args.method == "form" else f" ({rec['samples']} samples, seed {args.seed})")),
+        ("reliability R_f", num(rec["reliability"], ".4f")),
+        ("beta", num(rec["beta"], ".4f")),
+        ("failure_probability", num(rec["failure_probability"], ".4g")),
+    ]
+    if rec["ci95"] is not None:
+        rows += [("std_error", num(rec["std_error"], ".3g")),
+                 ("ci95 (failure probability)", f"[{rec['ci95'][0]:.4g}, {rec['ci95'][1]:.4g}]")]
+    rows += [("model_evaluations", str(rec["model_evaluations"])),
+             ("converged", str(rec["converged"]))]
+    if rec["design_point_physical"]:
+        rows.append(("design_point (u)", " ".join(f"{v:.4g}" for v in rec["design_point"])))
+        if len(rec["design_point_physical"]) <= 6:
+            rows += [(f"  {k}", f"{v:.6g}") for k, v in rec["design_point_physical"].items()]
+    rows += [("elapsed_s", f"{rec['elapsed_s']:.3f}"), ("message", rec["message"])]
+    print_table(rows)
+    return 0
