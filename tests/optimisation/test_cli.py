@@ -1,0 +1,75 @@
+"""``flexrbo optimise`` and ``flexrbo paper`` end to end (small runs), and their one-line errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from flexrbo_ros.cli.main import main
+
+REPORTED = ("mass", "actuator_power", "sigma_omega1", "reliability", "static_tip_deflection", "omega1")
+
+
+def _run(capsys, *argv):
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_optimise_json_files_and_resume(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["optimise", "--problem", "I-b", "--population", "10", "--generations", "5", "--seed", "3",
+            "--out", str(out), "--json"]
+    rc, stdout, err = _run(capsys, *args)
+    assert rc == 0, err
+    doc = json.loads(stdout)
+    assert {"problem", "settings", "solutions", "evaluations", "elapsed_s", "hypervolume"} <= set(doc)
+    assert doc["problem"]["name"] == "I-b" and doc["evaluations"] == 50
+    assert doc["settings"]["optimiser"]["population"] == 10 and doc["settings"]["algorithm"] == "GA"
+    (sol,) = doc["solutions"]
+    assert len(sol["design"]) == 3 and all(isinstance(sol[q], float) for q in REPORTED)
+    assert set(sol["constraints"]) == {"h1", "h2", "reliability"}
+    assert len(doc["hypervolume"]) == 5
+    for name in ("result.json", "solutions.csv", "history.csv", "hypervolume.png", "checkpoint.pkl"):
+        assert (out / name).is_file(), name
+    assert json.loads((out / "result.json").read_text())["solutions"] == doc["solutions"]
+    rows = list(csv.DictReader((out / "solutions.csv").open()))
+    assert len(rows) == 1 and float(rows[0]["mass"]) == sol["mass"]
+    assert len(list(csv.DictReader((out / "history.csv").open()))) == 5
+    # a finished run resumed gives the same solutions
+    rc, stdout, err = _run(capsys, *args, "--resume")
+    assert rc == 0 and json.loads(stdout)["solutions"] == doc["solutions"]
+
+
+def test_optimise_several_bounds_writes_fronts(tmp_path, capsys):
+    rc, stdout, err = _run(capsys, "optimise", "--problem", "III-h", "--min-reliability", "0", "0.3",
+                           "--population", "8", "--generations", "3", "--out", str(tmp_path))
+    assert rc == 0, err
+    assert "III-h R(l)=0:" in stdout and "III-h R(l)=0.3:" in stdout
+    assert (tmp_path / "fronts.png").is_file() and (tmp_path / "R0.3" / "front.png").is_file()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--problem", "IV-z"], "unknown problem"),
+    (["--problem", "II-d", "--min-reliability", "0.5"], "no bound R(l)"),
+    (["--problem", "I-a", "--min-reliability", "1.5"], "[0, 1]"),
+    (["--problem", "I-a", "--resume"], "--resume needs --out"),
+    (["--problem", "I-a", "--generations", "0"], "generations must be an integer >= 1"),
+    (["--problem", "I-a", "--samples", "100"], "not to form"),
+])
+def test_optimise_bad_input_is_one_line(capsys, argv, message):
+    rc, out, err = _run(capsys, "optimise", *argv)
+    assert rc == 2
+    assert err.count("\n") == 1 and err.startswith("flexrbo: error:") and message in err
+
+
+def test_paper_report_section(tmp_path, capsys):
+    rc, out, err = _run(capsys, "paper", "--out", str(tmp_path), "--quick", "--sections", "kl")
+    assert rc == 0, err
+    text = (tmp_path / "report.md").read_text()
+    assert "## Fig. 5" in text and "## Where and why" in text
+    assert (tmp_path / "fig5_kl_eigenpairs.png").is_file()
+    rc, out, err = _run(capsys, "paper", "--out", str(tmp_path), "--sections", "nope")
+    assert rc == 2 and "unknown section" in err
