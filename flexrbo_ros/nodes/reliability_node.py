@@ -1,0 +1,199 @@
+"""``reliability`` node: the reliability and objectives of designs as services.
+
+Services (node-private, so several servers can run side by side):
+
+- ``~/evaluate_reliability`` (flexrbo_interfaces/srv/EvaluateReliability): one design,
+  FORM or sampling; the answer equals ``flexrbo reliability`` for the same request;
+- ``~/evaluate_designs`` (flexrbo_interfaces/srv/EvaluateDesigns): a batch of designs,
+  the Table 1 quantities asked for and optionally the reliability; the optimiser node
+  splits its populations among every server of this type it discovers.
+
+Run several as ``reliability_1``, ``reliability_2``, ... (``--ros-args -r
+__node:=reliability_2``), on one machine or several on the same DDS domain.
+
+Concurrency: the service callbacks are coroutines in a reentrant callback group; each
+validates its request at once (a bad request is answered ``success: false`` with the
+reason, never raised) and hands the computation to a pool of ``max_concurrent``
+threads, awaiting the result. So a long MCS request does not hold up the answer to a
+quick FORM request or to a refusal. The pool signals completion through a guard
+condition, which wakes the executor to resume the awaiting coroutine.
+
+Parameters (declared with descriptors; the request fields that are empty or 0 take
+these): ``method``, ``samples``, ``seed``, ``fidelity``, ``uncertainty``,
+``sigma_samples``, ``sigma_seed``; limits ``max_samples``, ``max_designs``,
+``max_total_samples``; read-only ``max_concurrent``, ``model_file`` (YAML of model
+parameters, as ``--params``) and ``model_overrides`` (``group.name=value`` strings, as
+``--set``).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import sys
+import threading
+import time
+from dataclasses import replace
+from typing import Any, Callable
+
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from rclpy.task import Future
+
+from flexrbo_interfaces.msg import Objectives
+from flexrbo_interfaces.srv import EvaluateDesigns, EvaluateReliability
+
+from . import backend
+from . import conversions as cv
+from .rosutil import NAMESPACE, declare, fill, model_parameters, set_result, spin_node, string_array
+
+NODE_NAME = "reliability"
+_DEFAULTS = cv.ServiceDefaults()
+
+
+class ReliabilityNode(Node):
+    """Serves EvaluateReliability and EvaluateDesigns; see the module docstring."""
+
+    def __init__(self, **kwargs: Any):
+        super().__init__(NODE_NAME, namespace=NAMESPACE, **kwargs)
+        d = _DEFAULTS
+        declare(self, "method", d.method, "default reliability method: form | mcs | lhs | is",
+                constraints="one of form, mcs, lhs, is")
+        declare(self, "samples", d.samples, "default samples per design of mcs/lhs/is (0: the library's, "
+                "15000 for mcs/lhs, 2000 for is)", lo=0, hi=10**9)
+        declare(self, "seed", d.seed, "default seed of the reliability samples", lo=0)
+        declare(self, "fidelity", d.fidelity, "default model of the limit state: linear | nonlinear",
+                constraints="one of linear, nonlinear")
+        declare(self, "uncertainty", d.uncertainty, "default uncertainty model: lumped | field",
+                constraints="one of lumped, field")
+        declare(self, "sigma_samples", d.sigma_samples, "default n_s, samples of sigma_omega1", lo=2, hi=10**9)
+        declare(self, "sigma_seed", d.sigma_seed, "default seed of the sigma_omega1 samples", lo=0)
+        declare(self, "max_samples", d.max_samples, "most samples per design a request may ask for", lo=2)
+        declare(self, "max_designs", d.max_designs, "most designs in one EvaluateDesigns request", lo=1)
+        declare(self, "max_total_samples", d.max_total_samples, "most designs x samples in one request", lo=2)
+        self.max_concurrent = declare(self, "max_concurrent", 2, "evaluations computed at the same time "
+                                      "(threads); more requests wait, refusals never do", read_only=True, lo=1, hi=64)
+        model_file = declare(self, "model_file", "", "YAML file of model parameters (as --params); empty: defaults",
+                             read_only=True)
+        declare(self, "model_overrides", [], "model parameter overrides group.name=value (as --set)",
+                read_only=True)
+        self.params = model_parameters(model_file, string_array(self, "model_overrides"))
+        self.defaults = self._defaults_from({})
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
+
+        self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=self.max_concurrent,
+                                                           thread_name_prefix="evaluation")
+        self._wake = self.create_guard_condition(lambda: None)
+        self._lock = threading.Lock()
+        self.served = 0
+        self.refused = 0
+        group = ReentrantCallbackGroup()
+        self.create_service(EvaluateReliability, "~/evaluate_reliability", self._on_evaluate_reliability,
+                            callback_group=group)
+        self.create_service(EvaluateDesigns, "~/evaluate_designs", self._on_evaluate_designs, callback_group=group)
+        self.get_logger().info(f"serving {self.get_fully_qualified_name()}/evaluate_reliability and "
+                               f".../evaluate_designs (defaults: {self.defaults.method}, {self.defaults.fidelity}, "
+                               f"{self.defaults.uncertainty}; {self.max_concurrent} at a time)")
+
+    # -- parameters -------------------------------------------------------------------
+    _FIELDS = ("method", "samples", "seed", "fidelity", "uncertainty", "sigma_samples", "sigma_seed",
+               "max_samples", "max_designs", "max_total_samples")
+
+    def _defaults_from(self, changes: dict[str, Any]) -> cv.ServiceDefaults:
+        values = {name: self.get_parameter(name).value for name in self._FIELDS}
+        values.update({k: v for k, v in changes.items() if k in self._FIELDS})
+        return replace(_DEFAULTS, **values).validate()
+
+    def _on_set_parameters(self, params):
+        try:
+            self._defaults_from({p.name: p.value for p in params})
+        except ValueError as exc:
+            return set_result(False, str(exc))
+        return set_result(True)
+
+    def _after_set_parameters(self, params) -> None:
+        self.defaults = self._defaults_from({p.name: p.value for p in params})
+
+    # -- computing off the executor -------------------------------------------------------
+    async def _compute(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """Run ``fn(*args)`` in the pool and await it without blocking an executor thread."""
+        done: Future = Future()
+
+        def finished(cf: concurrent.futures.Future) -> None:
+            exc = cf.exception()
+            if exc is not None:
+                done.set_exception(exc)
+            else:
+                done.set_result(cf.result())
+            self._wake.trigger()  # wake the executor: it resumes the awaiting coroutine
+
+        self._pool.submit(fn, *args).add_done_callback(finished)
+        return await done
+
+    def _refused(self, what: str, message: str) -> None:
+        with self._lock:
+            self.refused += 1
+        self.get_logger().warning(f"{what} refused: {message}", throttle_duration_sec=2.0)
+
+    # -- services ----------------------------------------------------------------------
+    async def _on_evaluate_reliability(self, request, response):
+        d = request.design
+        try:
+            query = cv.reliability_query([d.hub_inertia, d.thickness, d.width], request.method, request.samples,
+                                         request.seed, request.fidelity, request.uncertainty,
+                                         defaults=self.defaults, params=self.params)
+        except cv.RequestError as exc:
+            self._refused("evaluate_reliability", str(exc))
+            return fill(response, cv.refusal_reliability_fields(str(exc), request.method))
+        try:
+            fields = await self._compute(backend.evaluate_reliability, query, self.params)
+        except Exception as exc:  # the library refused (ValueError) or failed: answer, keep serving
+            self._refused("evaluate_reliability", f"{type(exc).__name__}: {exc}")
+            return fill(response, cv.refusal_reliability_fields(f"evaluation failed: {exc}", query.method))
+        with self._lock:
+            self.served += 1
+        return fill(response, fields)
+
+    async def _on_evaluate_designs(self, request, response):
+        t0 = time.perf_counter()
+        try:
+            designs = [[d.hub_inertia, d.thickness, d.width] for d in request.designs]
+            query = cv.designs_query(
+                designs if designs else [], bool(request.compute_reliability), request.method, request.samples,
+                request.seed, request.fidelity, request.uncertainty, request.sigma_samples, request.sigma_seed,
+                list(request.quantities), bool(request.skip_infeasible_reliability),
+                defaults=self.defaults, params=self.params)
+        except cv.RequestError as exc:
+            self._refused("evaluate_designs", str(exc))
+            response.success = False
+            response.message = str(exc)
+            return response
+        try:
+            records = await self._compute(backend.evaluate_designs, query, self.params)
+        except Exception as exc:
+            self._refused("evaluate_designs", f"{type(exc).__name__}: {exc}")
+            response.success = False
+            response.message = f"evaluation failed: {exc}"
+            return response
+        response.objectives = [fill(Objectives(), r) for r in records]
+        response.success = True
+        response.elapsed_s = time.perf_counter() - t0
+        what = "objectives" + (f" and {query.reliability.method} reliability" if query.compute_reliability else "")
+        response.message = f"{len(records)} designs: {what} in {response.elapsed_s:.3f} s"
+        with self._lock:
+            self.served += 1
+        self.get_logger().debug(response.message)
+        return response
+
+    def destroy_node(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    # executor threads: the coroutines only validate and await, so a few threads suffice
+    return spin_node(ReliabilityNode, threads=4, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,278 @@
+"""The simulator's logic without ROS: runs of the manoeuvre stepped in real time.
+
+A *run* is one manoeuvre (D7) from rest: the link starts undeformed and at rest, the hub
+at the angle where the previous run left it (the dynamics do not depend on the hub angle
+itself, so the offset is added on output and the integrated state is exactly that of
+:func:`flexrbo_ros.model.nonlinear_response.integrate`). A run lasts ``T + t_r`` (the D8
+window); the time step is the integrator's, rounded so that a whole number of steps
+fills the run, exactly as :func:`integrate` does. With ``repeat`` a new run follows at
+once; without it the link vibrates freely (zero feed-forward torque) until the next
+:meth:`SimulatorCore.start_run`.
+
+The torque applied at a step is the feed-forward torque of the run at the step's
+mid-point (computed for the whole run at its start, like :func:`integrate`) plus the
+last external torque command, if that command is younger than ``torque_timeout``
+seconds of simulation time; after the timeout the command falls back to zero.
+
+With ``random_parameters`` each run draws the uncertain inputs ``u`` (D9/D10) from
+``numpy.random.default_rng([seed, run])``: reproducible per run, independent across runs.
+
+No rclpy here: :mod:`.simulator_node` calls :meth:`SimulatorCore.advance` from a timer and
+publishes the :class:`Sample` objects it returns.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from flexrbo_ros.model import manoeuvre as mv
+from flexrbo_ros.model.dynamics import build_system
+from flexrbo_ros.model.fem import hermite
+from flexrbo_ros.model.nonlinear_response import DEFAULT_DT, MidpointIntegrator
+from flexrbo_ros.model.parameters import Design, ManipulatorParameters, ParameterError
+from flexrbo_ros.model.uncertainty import UncertaintyModel
+
+#: largest number of integration steps one call of :meth:`SimulatorCore.advance` takes
+MAX_STEPS_PER_CALL = 20000
+
+
+def run_grid(params: ManipulatorParameters, dt: float) -> tuple[int, float, np.ndarray]:
+    """Steps ``n``, step ``dt`` [s] and the node times (n+1,) [s] of one run: the same
+    grid :func:`flexrbo_ros.model.nonlinear_response.integrate` uses."""
+    if not (math.isfinite(dt) and dt > 0):
+        raise ParameterError(f"time step must be a positive number of seconds, got {dt!r}")
+    t_end = mv.window(params.manoeuvre)[1]
+    n = int(np.ceil(t_end / dt - 1e-9))
+    return n, t_end / n, np.linspace(0.0, t_end, n + 1)
+
+
+def run_draw(seed: int, run: int, dim: int) -> np.ndarray:
+    """Standard-normal inputs (dim,) of run ``run`` for seed ``seed`` (both >= 0)."""
+    return np.random.default_rng([int(seed), int(run)]).standard_normal(dim)
+
+
+def link_points(q: np.ndarray, length: float, n_elements: int, hub_angle: float,
+                per_element: int = 8, deflection_scale: float = 1.0) -> np.ndarray:
+    """Points (M, 2) [m] of the deflected link in the base frame.
+
+    The transverse deflection ``w(x)`` is the cubic Hermite interpolant of the nodal
+    deflections and slopes in ``q = [phi, u_1, theta_1, ...]`` (node 0 clamped);
+    ``deflection_scale`` magnifies it for display (1 = true geometry).
+    """
+    q = np.asarray(q, float).ravel()
+    nodal = np.concatenate([[0.0, 0.0], q[1:]]).reshape(n_elements + 1, 2)
+    l = length / n_elements
+    xi = np.linspace(0.0, 1.0, per_element + 1)[:-1]
+    N, _ = hermite(xi, l)  # (P, 4)
+    xs, ws = [], []
+    for e in range(n_elements):
+        dofs = np.concatenate([nodal[e], nodal[e + 1]])
+        xs.append((e + xi) * l)
+        ws.append(N @ dofs)
+    xs.append([length])
+    ws.append([nodal[-1, 0]])
+    x = np.concatenate(xs)
+    w = np.concatenate(ws) * deflection_scale
+    c, s = math.cos(hub_angle), math.sin(hub_angle)
+    return np.column_stack([x * c - w * s, x * s + w * c])
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """What a run is: its index, the inputs drawn and their physical values."""
+
+    index: int
+    u: np.ndarray | None  #: standard-normal inputs (dim,), None = mean inputs
+    names: list[str]
+    physical: list[float]
+    steps: int
+    dt: float  #: [s]
+    duration: float  #: [s] T + t_r
+
+    def describe(self) -> str:
+        if self.u is None:
+            inputs = "mean inputs"
+        else:
+            inputs = ", ".join(f"{n}={v:.6g}" for n, v in zip(self.names, self.physical))
+        return f"run {self.index}: {self.duration:g} s in {self.steps} steps of {self.dt:.6g} s, {inputs}"
+
+
+@dataclass(frozen=True)
+class Sample:
+    """The published state after a step (SI units, REP 103)."""
+
+    run: int
+    time_from_start: float  #: [s] since the start of the run
+    sim_time: float  #: [s] simulation time since the simulator started
+    hub_angle: float  #: [rad]
+    hub_rate: float  #: [rad/s]
+    torque: float  #: [N m] applied at the last step (mid-step value)
+    tip_deflection: float  #: [m] in the rotating frame
+    tip_rate: float  #: [m/s]
+    tip_position: tuple[float, float]  #: [m] in the base frame
+    q: np.ndarray = field(repr=False)  #: state (d,), hub angle offset included
+
+
+@dataclass
+class SimulatorSettings:
+    """The simulator's parameters (the node's ROS parameters map onto these)."""
+
+    params: ManipulatorParameters = field(default_factory=ManipulatorParameters)
+    design: Design = field(default_factory=lambda: Design(2e-5, 0.002, 0.028))
+    dt: float = DEFAULT_DT  #: [s] integration step (rounded per run, see :func:`run_grid`)
+    publish_every: int = 20  #: publish a sample every this many steps
+    repeat: bool = True
+    random_parameters: bool = False
+    seed: int = 0
+    uncertainty: str = "lumped"
+    torque_timeout: float = 0.5  #: [s] of simulation time
+
+    def validate(self) -> None:
+        run_grid(self.params, self.dt)
+        UncertaintyModel(self.params, self.uncertainty)
+        if not isinstance(self.publish_every, (int, np.integer)) or self.publish_every < 1:
+            raise ParameterError(f"publish_every must be an integer >= 1, got {self.publish_every!r}")
+        if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ParameterError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if not (math.isfinite(self.torque_timeout) and self.torque_timeout >= 0):
+            raise ParameterError(f"torque_timeout must be >= 0 s, got {self.torque_timeout!r}")
+
+
+class SimulatorCore:
+    """Steps runs of the manoeuvre; see the module docstring."""
+
+    def __init__(self, settings: SimulatorSettings | None = None):
+        self.settings = settings or SimulatorSettings()
+        self.settings.validate()
+        self.sim_time = 0.0
+        self.run_count = 0
+        self.run: RunInfo | None = None
+        self._offset = 0.0
+        self._command: tuple[float, float] | None = None  # (torque, sim time received)
+        self._first_pending = True
+        self.start_run()
+
+    # -- configuration --------------------------------------------------------------
+    def update(self, **changes) -> None:
+        """Change settings; they apply from the next run (validated first)."""
+        new = replace(self.settings, **changes)
+        new.validate()
+        self.settings = new
+
+    # -- runs -------------------------------------------------------------------------
+    def start_run(self) -> RunInfo:
+        """Start a new run from rest at the current hub angle."""
+        s = self.settings
+        if self.run is not None:  # continue from the hub angle reached, wrapped to [-pi, pi)
+            self._offset = (self.hub_angle + math.pi) % (2 * math.pi) - math.pi
+        model = UncertaintyModel(s.params, s.uncertainty)
+        u = run_draw(s.seed, self.run_count, model.dim) if s.random_parameters else None
+        if u is None:
+            names, physical = [], []
+        else:
+            names, values = model.physical(u[None])
+            physical = [float(v) for v in values[0]]
+        design = s.design.to_array()[None]
+        self.system = build_system(design, s.params, None if u is None else u[None], s.uncertainty)
+        n, dt, t = run_grid(s.params, s.dt)
+        self.integrator = MidpointIntegrator(self.system, dt)
+        # the feed-forward torque at the step mid-points, exactly as integrate() builds it
+        self._tau_mid = mv.torque(s.params.manoeuvre, t[:-1] + 0.5 * dt, self.system.torque_scale)[0]
+        self._t = t
+        self.q, self.v = self.integrator.zeros()
+        self.step_index = 0
+        self._last_tau = 0.0
+        self.run = RunInfo(self.run_count, u, names, physical, n, dt, float(t[-1]))
+        self.run_count += 1
+        self._first_pending = True
+        return self.run
+
+    def reset(self) -> RunInfo:
+        """Back to rest at hub angle 0, run counter to 0, and a new run (run 0)."""
+        self.run = None
+        self._offset = 0.0
+        self.run_count = 0
+        self._command = None
+        return self.start_run()
+
+    # -- torque command ---------------------------------------------------------------
+    def command(self, torque: float) -> None:
+        """An external hub torque [N m] added to the feed-forward torque until it times out."""
+        if not math.isfinite(torque):
+            raise ParameterError(f"torque command must be finite, got {torque!r}")
+        self._command = (float(torque), self.sim_time)
+
+    def command_torque(self) -> float | None:
+        if self._command is None:
+            return None
+        tau, t0 = self._command
+        if self.sim_time - t0 > self.settings.torque_timeout:
+            self._command = None
+            return None
+        return tau
+
+    # -- state ------------------------------------------------------------------------
+    @property
+    def time_from_start(self) -> float:
+        """[s] since the start of the run, on the run's grid (k * dt)."""
+        run = self.run
+        if self.step_index <= run.steps:
+            return float(self._t[self.step_index])
+        return self.step_index * run.dt
+
+    @property
+    def hub_angle(self) -> float:
+        return self._offset + float(self.q[0, 0])
+
+    def sample(self) -> Sample:
+        ti = self.system.matrices.mesh.tip_index
+        L = self.settings.params.link.length
+        phi = self.hub_angle
+        u = float(self.q[0, ti])
+        c, s = math.cos(phi), math.sin(phi)
+        q = self.q[0].copy()
+        q[0] = phi
+        return Sample(
+            run=self.run.index, time_from_start=self.time_from_start, sim_time=self.sim_time,
+            hub_angle=phi, hub_rate=float(self.v[0, 0]), torque=self._last_tau,
+            tip_deflection=u, tip_rate=float(self.v[0, ti]),
+            tip_position=(L * c - u * s, L * s + u * c), q=q,
+        )
+
+    # -- stepping ---------------------------------------------------------------------
+    def step(self) -> None:
+        """One integration step (and the start of the next run when this one ends)."""
+        run = self.run
+        k = self.step_index
+        tau = float(self._tau_mid[k]) if k < run.steps else 0.0
+        cmd = self.command_torque()
+        if cmd is not None:
+            tau = tau + cmd
+        self.q, self.v = self.integrator.step(self.q, self.v, np.array([tau]))
+        self._last_tau = tau
+        self.step_index = k + 1
+        self.sim_time += run.dt
+
+    def advance(self, duration: float) -> list[Sample]:
+        """Integrate ``duration`` seconds of simulation time (whole steps, at most
+        :data:`MAX_STEPS_PER_CALL`); return the samples due on the way (one every
+        ``publish_every`` steps of a run, the first at the run's start)."""
+        out: list[Sample] = []
+        if self._first_pending:  # a run's first sample: the state at rest
+            out.append(self.sample())
+            self._first_pending = False
+        target = self.sim_time + max(0.0, duration)
+        steps = 0
+        while self.sim_time + 0.5 * self.run.dt <= target and steps < MAX_STEPS_PER_CALL:
+            self.step()
+            steps += 1
+            if self.step_index % self.settings.publish_every == 0 or self.step_index == self.run.steps:
+                out.append(self.sample())
+            if self.step_index >= self.run.steps and self.settings.repeat:
+                self.start_run()
+                out.append(self.sample())
+                self._first_pending = False
+        return out

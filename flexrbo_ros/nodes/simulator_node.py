@@ -1,0 +1,228 @@
+"""``simulator`` node: the nonlinear model of the manipulator integrated in real time.
+
+Publishes (relative names, in the node's namespace ``/flexrbo``):
+
+- ``joint_states`` (sensor_msgs/JointState): joint ``hub_joint``, position [rad],
+  velocity [rad/s], effort [N m] (the hub torque applied);
+- ``tip_state`` (flexrbo_interfaces/TipState): tip deflection [m] and rate [m/s] in the
+  rotating frame, tip position [m] in the base frame, hub angle [rad], time since the
+  start of the run [s];
+- ``link_marker`` (visualization_msgs/Marker): the deflected link as a line strip in
+  the base frame, for RViz or Foxglove (``marker_deflection_scale`` magnifies the
+  millimetre deflections for display).
+
+Subscribes to ``torque_command`` (std_msgs/Float64, [N m]): added to the feed-forward
+torque of the manoeuvre; after ``torque_timeout`` seconds without a new command it
+falls back to zero. Services ``~/start_manoeuvre`` and ``~/reset`` (std_srvs/Trigger).
+
+By default the default manoeuvre repeats, so that an echo of ``tip_state`` shows the
+vibration at once. Every run is exactly :func:`flexrbo_ros.model.nonlinear_response.integrate`
+of the same manoeuvre (:mod:`.sim_core`); ``random_parameters`` draws the uncertain
+inputs for each run from ``seed`` and the run number. Stamps are simulation time: the
+node's start time plus the simulated time, so at ``real_time_factor`` 1 they follow the
+wall clock.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+from geometry_msgs.msg import Point
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.time import Duration
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker
+
+from flexrbo_interfaces.msg import TipState
+
+from flexrbo_ros.model.parameters import Design, ParameterError
+
+from . import conversions as cv
+from .rosutil import NAMESPACE, declare, model_parameters, set_result, spin_node, string_array
+from .sim_core import SimulatorCore, SimulatorSettings, link_points
+
+NODE_NAME = "simulator"
+JOINT = "hub_joint"
+#: at most this much simulation time is computed per timer tick; beyond it the simulator
+#: falls behind real time (it never tries to catch up by more)
+MAX_LAG = 0.25
+
+
+class SimulatorNode(Node):
+    """See the module docstring."""
+
+    def __init__(self, **kwargs: Any):
+        super().__init__(NODE_NAME, namespace=NAMESPACE, **kwargs)
+        s = SimulatorSettings()
+        s.dt = 1e-3  # ~14 steps per period of omega_1 ~ 450 rad/s; delta within 0.05 % of dt = 2.5e-4
+        s.publish_every = 10
+        declare(self, "real_time_factor", 1.0, "simulated seconds per wall-clock second", lo=1e-3, hi=100.0)
+        declare(self, "update_rate", 50.0, "timer rate [Hz] at which the simulation catches up with the "
+                "wall clock", read_only=True, lo=1.0, hi=1000.0)
+        declare(self, "dt", s.dt, "integration step [s] (rounded so that whole steps fill a run)",
+                read_only=True, lo=1e-5, hi=1e-2)
+        declare(self, "publish_every", s.publish_every, "publish a sample every this many steps", lo=1, hi=10**6)
+        declare(self, "repeat", True, "start the next run of the manoeuvre when one ends")
+        declare(self, "random_parameters", False, "draw the uncertain inputs at random for each run (seeded)")
+        declare(self, "seed", 0, "seed of the per-run draws (run k uses [seed, k])", lo=0)
+        declare(self, "uncertainty", "lumped", "model of the drawn inputs: lumped | field",
+                constraints="one of lumped, field")
+        declare(self, "torque_timeout", 0.5, "[s] of simulation time a torque command stays applied", lo=0.0, hi=3600.0)
+        declare(self, "design.hub_inertia", s.design.hub_inertia, "I_m1 [kg m^2] (applies from the next run)",
+                lo=1e-9, hi=cv.MAX_HUB_INERTIA)
+        declare(self, "design.thickness", s.design.thickness, "h [m] (applies from the next run)", lo=1e-6, hi=1.0)
+        declare(self, "design.width", s.design.width, "b [m] (applies from the next run)", lo=1e-6, hi=1.0)
+        self.frame_id = declare(self, "frame_id", "base_link", "base frame of tip_position and link_marker",
+                                read_only=True)
+        declare(self, "marker_deflection_scale", 1.0, "display magnification of the deflection in link_marker",
+                lo=0.0, hi=1e4)
+        declare(self, "marker_points_per_element", 8, "points per finite element in link_marker",
+                read_only=True, lo=1, hi=100)
+        model_file = declare(self, "model_file", "", "YAML file of model parameters (as --params)", read_only=True)
+        declare(self, "model_overrides", [], "model parameter overrides group.name=value (as --set)",
+                read_only=True)
+        params = model_parameters(model_file, string_array(self, "model_overrides"))
+        self.core = SimulatorCore(self._settings(SimulatorSettings(params=params), {}))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
+
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_joint = self.create_publisher(JointState, "joint_states", qos)
+        self.pub_tip = self.create_publisher(TipState, "tip_state", qos)
+        self.pub_marker = self.create_publisher(Marker, "link_marker", 10)
+        self.create_subscription(Float64, "torque_command", self._on_torque, 10)
+        self.create_service(Trigger, "~/start_manoeuvre", self._on_start)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+
+        self.epoch = self.get_clock().now()
+        self._wall0 = time.monotonic()
+        self._sim0 = 0.0
+        self._last_lag_warning = 0.0
+        self.create_timer(1.0 / self.get_parameter("update_rate").value, self._on_timer)
+        self.get_logger().info(f"simulating {self.core.run.describe()}; publishing tip_state, joint_states, "
+                               f"link_marker at real-time factor {self.get_parameter('real_time_factor').value:g}")
+
+    # -- parameters -------------------------------------------------------------------
+    def _value(self, changes: dict[str, Any], name: str) -> Any:
+        return changes[name] if name in changes else self.get_parameter(name).value
+
+    def _settings(self, base: SimulatorSettings, changes: dict[str, Any]) -> SimulatorSettings:
+        v = lambda n: self._value(changes, n)  # noqa: E731
+        design = [v("design.hub_inertia"), v("design.thickness"), v("design.width")]
+        cv.check_designs(design, base.params, 1)
+        out = SimulatorSettings(
+            params=base.params, design=Design(*design), dt=v("dt"), publish_every=v("publish_every"),
+            repeat=v("repeat"), random_parameters=v("random_parameters"), seed=v("seed"),
+            uncertainty=v("uncertainty"), torque_timeout=v("torque_timeout"))
+        out.validate()
+        return out
+
+    def _on_set_parameters(self, params):
+        try:
+            self._settings(self.core.settings, {p.name: p.value for p in params})
+        except (ValueError, ParameterError) as exc:
+            return set_result(False, str(exc))
+        return set_result(True)
+
+    def _after_set_parameters(self, params) -> None:
+        changes = {p.name: p.value for p in params}
+        new = self._settings(self.core.settings, changes)
+        self.core.update(**{k: getattr(new, k) for k in ("design", "publish_every", "repeat", "random_parameters",
+                                                          "seed", "uncertainty", "torque_timeout")})
+        if "real_time_factor" in changes:  # keep simulation time continuous across the change
+            self._sim0 = self.core.sim_time
+            self._wall0 = time.monotonic()
+
+    # -- callbacks --------------------------------------------------------------------
+    def _on_torque(self, msg: Float64) -> None:
+        try:
+            self.core.command(msg.data)
+        except ParameterError as exc:
+            self.get_logger().warning(f"torque_command ignored: {exc}", throttle_duration_sec=2.0)
+
+    def _on_start(self, request, response):
+        info = self.core.start_run()
+        response.success = True
+        response.message = f"started {info.describe()}"
+        return response
+
+    def _on_reset(self, request, response):
+        info = self.core.reset()
+        response.success = True
+        response.message = f"reset to rest at hub angle 0; {info.describe()}"
+        return response
+
+    def _on_timer(self) -> None:
+        rtf = self.get_parameter("real_time_factor").value
+        target = self._sim0 + (time.monotonic() - self._wall0) * rtf
+        lag = target - self.core.sim_time
+        if lag > MAX_LAG * max(1.0, rtf):
+            now = time.monotonic()
+            if now - self._last_lag_warning > 5.0:
+                self.get_logger().warning(f"{lag:.2f} s behind real time x {rtf:g}: slowing down")
+                self._last_lag_warning = now
+            lag = MAX_LAG * max(1.0, rtf)
+            self._sim0 = self.core.sim_time + lag
+            self._wall0 = time.monotonic()
+        samples = self.core.advance(lag)
+        for sample in samples:
+            self._publish(sample)
+        if samples:
+            self._publish_marker(samples[-1])
+
+    # -- publishing ---------------------------------------------------------------------
+    def _stamp(self, sim_time: float):
+        return (self.epoch + Duration(nanoseconds=int(round(sim_time * 1e9)))).to_msg()
+
+    def _publish(self, s) -> None:
+        stamp = self._stamp(s.sim_time)
+        js = JointState()
+        js.header.stamp = stamp
+        js.header.frame_id = self.frame_id
+        js.name = [JOINT]
+        js.position = [s.hub_angle]
+        js.velocity = [s.hub_rate]
+        js.effort = [s.torque]
+        self.pub_joint.publish(js)
+        tip = TipState()
+        tip.header.stamp = stamp
+        tip.header.frame_id = self.frame_id
+        tip.tip_deflection = s.tip_deflection
+        tip.tip_deflection_rate = s.tip_rate
+        tip.tip_position = Point(x=s.tip_position[0], y=s.tip_position[1], z=0.0)
+        tip.hub_angle = s.hub_angle
+        tip.time_from_start = s.time_from_start
+        self.pub_tip.publish(tip)
+
+    def _publish_marker(self, s) -> None:
+        if self.pub_marker.get_subscription_count() == 0:
+            return
+        link = self.core.settings.params.link
+        pts = link_points(s.q, link.length, link.n_elements, s.hub_angle,
+                          self.get_parameter("marker_points_per_element").value,
+                          self.get_parameter("marker_deflection_scale").value)
+        m = Marker()
+        m.header.stamp = self._stamp(s.sim_time)
+        m.header.frame_id = self.frame_id
+        m.ns = "flexible_link"
+        m.id = 0
+        m.type = Marker.LINE_STRIP
+        m.action = Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = max(0.005, 2.0 * link.width)
+        m.color.r, m.color.g, m.color.b, m.color.a = 0.2, 0.5, 0.9, 1.0
+        m.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in pts]
+        self.pub_marker.publish(m)
+
+
+def main(args: list[str] | None = None) -> int:
+    return spin_node(SimulatorNode, threads=0, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,196 @@
+"""The node suite's logic that is not ROS plumbing, tested without rclpy:
+real-time stepping of the simulator, request validation and message fields, splitting a
+population among servers and the retry bookkeeping."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from flexrbo_ros.model.dynamics import build_system
+from flexrbo_ros.model.nonlinear_response import integrate
+from flexrbo_ros.model.parameters import Design, ManipulatorParameters
+from flexrbo_ros.nodes import conversions as cv
+from flexrbo_ros.nodes.sim_core import SimulatorCore, SimulatorSettings, link_points, run_draw, run_grid
+from flexrbo_ros.nodes.work_split import Gather, balanced_chunks
+
+SHORT = ManipulatorParameters().override({"manoeuvre.duration": 0.2, "manoeuvre.rest_time": 0.1})
+DESIGN = [2e-5, 0.002, 0.028]
+
+
+# ----------------------------------------------------------------------------- simulator
+def _index(sample, dt):
+    return int(round(sample.time_from_start / dt))
+
+
+def test_simulator_runs_equal_the_in_process_integration():
+    s = SimulatorSettings(params=SHORT, design=Design(*DESIGN), dt=1e-3, publish_every=7)
+    core = SimulatorCore(s)
+    samples = core.advance(0.65)  # two whole runs and a bit
+    ref = integrate(build_system(np.array([DESIGN]), SHORT), dt=1e-3)
+    n, dt, _ = run_grid(SHORT, 1e-3)
+    for run in (0, 1):
+        got = [x for x in samples if x.run == run]
+        idx = [_index(x, dt) for x in got]
+        assert idx[0] == 0 and idx[-1] == n and idx[1] == 7
+        assert [x.tip_deflection for x in got] == [float(ref.u[0, i]) for i in idx]  # bitwise
+        assert [x.tip_rate for x in got] == [float(ref.ud[0, i]) for i in idx]
+        offset = got[0].hub_angle
+        assert [x.hub_angle - offset for x in got] == pytest.approx([float(ref.phi[0, i]) for i in idx], abs=1e-12)
+    # the second run starts from rest where the first one stopped
+    first, second = [x for x in samples if x.run == 0], [x for x in samples if x.run == 1]
+    assert second[0].hub_angle == pytest.approx(first[-1].hub_angle)
+    assert second[0].tip_deflection == 0.0
+
+
+def test_simulator_random_parameters_are_seeded_per_run():
+    s = SimulatorSettings(params=SHORT, dt=1e-3, random_parameters=True, seed=7)
+    core = SimulatorCore(s)
+    samples = core.advance(0.35)
+    run1 = [x for x in samples if x.run == 1]
+    u1 = run_draw(7, 1, 3)
+    assert np.array_equal(core.run.u, u1)
+    ref = integrate(build_system(np.array([s.design.to_array()]), SHORT, u1[None]), dt=1e-3)
+    dt = core.run.dt
+    assert [x.tip_deflection for x in run1] == [float(ref.u[0, _index(x, dt)]) for x in run1]
+    assert not np.array_equal(run_draw(7, 0, 3), u1)
+    assert "youngs_modulus=" in core.run.describe()
+
+
+def test_torque_command_adds_and_times_out():
+    s = SimulatorSettings(params=SHORT, dt=1e-3, repeat=False, torque_timeout=0.05)
+    core = SimulatorCore(s)
+    core.advance(0.3)  # the run is over: free vibration, no feed-forward torque
+    core.command(0.25)
+    out = core.advance(0.02)
+    assert out[-1].torque == 0.25
+    out = core.advance(0.1)
+    assert out[-1].torque == 0.0
+    with pytest.raises(ValueError):
+        core.command(float("nan"))
+
+
+def test_link_points_end_at_the_tip():
+    s = SimulatorSettings(params=SHORT, dt=1e-3)
+    core = SimulatorCore(s)
+    x = core.advance(0.1)[-1]
+    pts = link_points(x.q, 1.0, 4, x.hub_angle)
+    assert pts[0] == pytest.approx([0.0, 0.0])
+    assert pts[-1] == pytest.approx(list(x.tip_position), abs=1e-15)
+    assert len(pts) == 4 * 8 + 1
+
+
+def test_reset_returns_to_rest_at_zero():
+    core = SimulatorCore(SimulatorSettings(params=SHORT, dt=1e-3))
+    core.advance(0.5)
+    info = core.reset()
+    assert info.index == 0 and core.hub_angle == 0.0 and core.time_from_start == 0.0
+
+
+# ----------------------------------------------------------------------------- requests
+@pytest.mark.parametrize("design, reason", [
+    ([float("nan"), 0.002, 0.028], "finite"),
+    ([2e-5, float("inf"), 0.028], "finite"),
+    ([2e-5, -0.002, 0.028], "> 0"),
+    ([0.0, 0.002, 0.028], "> 0"),
+    ([2e-5, 0.002, 5.0], "not physical"),
+    ([1e9, 0.002, 0.028], "not physical"),
+])
+def test_bad_designs_are_refused(design, reason):
+    with pytest.raises(cv.RequestError, match=reason):
+        cv.reliability_query(design)
+
+
+@pytest.mark.parametrize("kw, reason", [
+    ({"method": "sorm"}, "unknown method"),
+    ({"fidelity": "exact"}, "unknown fidelity"),
+    ({"uncertainty": "fuzzy"}, "unknown uncertainty"),
+    ({"method": "mcs", "samples": 10**9}, "more than this node allows"),
+    ({"method": "lhs", "samples": 1}, ">= 2"),
+    ({"seed": -5}, "seed"),
+    ({"method": "x" * 10000}, "unknown method"),
+])
+def test_bad_options_are_refused(kw, reason):
+    with pytest.raises(cv.RequestError, match=reason) as err:
+        cv.reliability_query(DESIGN, **kw)
+    assert len(str(err.value)) < 300
+
+
+def test_defaults_fill_empty_fields():
+    d = cv.ServiceDefaults(method="lhs", samples=500, seed=3, fidelity="linear", uncertainty="field")
+    q = cv.reliability_query(DESIGN, "", 0, -1, "", "", defaults=d)
+    assert (q.method, q.samples, q.seed, q.uncertainty) == ("lhs", 500, 3, "field")
+    q = cv.reliability_query(DESIGN, "FORM", 123, 9, "nonlinear", "lumped", defaults=d)
+    assert (q.method, q.samples, q.seed, q.fidelity) == ("form", None, 9, "nonlinear")
+    dq = cv.designs_query([DESIGN, DESIGN], True, defaults=d)
+    assert dq.designs.shape == (2, 3) and dq.sigma_samples == 100 and dq.compute_reliability
+    with pytest.raises(cv.RequestError, match="no designs"):
+        cv.designs_query(np.zeros((0, 3)))
+    with pytest.raises(cv.RequestError, match="at most"):
+        cv.designs_query([DESIGN] * 3, defaults=cv.ServiceDefaults(max_designs=2))
+
+
+# ----------------------------------------------------------------------------- splitting
+def test_balanced_chunks():
+    assert balanced_chunks(45, 2) == [(0, 23), (23, 45)]
+    assert balanced_chunks(2, 5) == [(0, 1), (1, 2)]
+    assert balanced_chunks(7, 3) == [(0, 3), (3, 5), (5, 7)]
+
+
+def test_gather_retries_a_lost_servers_share():
+    g = Gather(45, ["a", "b"], now=0.0)
+    first = g.start(0.0)
+    assert [(x.server, x.lo, x.hi) for x in first] == [("a", 0, 23), ("b", 23, 45)]
+    assert g.on_result(first[1].token, "B", 1.0)
+    again = g.server_lost("a", 1.5)
+    assert [(x.server, x.lo, x.hi) for x in again] == [("b", 0, 23)]
+    assert g.on_result(again[0].token, "A", 2.5)
+    assert not g.on_result(first[0].token, "late", 2.6)  # a duplicate
+    assert g.complete and g.results() == ["A", "B"]
+    assert g.answered_by() == {"b": 45}
+    # an answer of a given-up attempt still counts if it comes first
+    g = Gather(4, ["a", "b"], now=0.0)
+    a, b = g.start(0.0)
+    (retry,) = g.on_failure(a.token, "timeout", 1.0)
+    assert g.on_result(a.token, "A-late", 1.1) and not g.on_result(retry.token, "A", 1.2)
+
+
+def test_gather_backs_up_a_straggler_and_drops_duplicates():
+    g = Gather(20, ["a", "b"], now=0.0, slack=2.0, min_wait=1.0)
+    a, b = g.start(0.0)
+    g.on_result(b.token, "B", 1.0)  # 0.1 s per design
+    assert g.poll(2.0) == []  # 2 s < 2 * 0.1 * 10 + 1
+    backup = g.poll(3.5)
+    assert len(backup) == 1 and backup[0].server == "b" and backup[0].backup
+    assert g.on_result(backup[0].token, "A-by-b", 4.0)
+    assert not g.on_result(a.token, "A-by-a", 5.0)
+    assert g.results() == ["A-by-b", "B"]
+
+
+def test_gather_fails_after_max_attempts_and_waits_without_servers():
+    g = Gather(4, ["a"], now=0.0, max_attempts=2, call_timeout=10.0)
+    (a,) = g.start(0.0)
+    retry = g.poll(11.0)  # timed out: retried on the same (only) server
+    assert [x.server for x in retry] == ["a"]
+    g.on_failure(retry[0].token, "broken", 12.0)
+    assert g.failed and "2 times" in g.error
+    g2 = Gather(4, ["a"], now=0.0)
+    (a,) = g2.start(0.0)
+    assert g2.server_lost("a", 1.0) == [] and g2.waiting_for_server
+    g2.add_server("c")
+    (c,) = g2.poll(2.0)
+    assert c.server == "c" and not g2.waiting_for_server
+
+
+def test_quantities_roundtrip_of_objectives_fields():
+    from flexrbo_ros.model import objectives
+
+    obj = objectives.evaluate(np.array([DESIGN, [3e-5, 0.0025, 0.027]]), SHORT, sigma_samples=10)
+    fields = [cv.objectives_fields(obj, k) for k in range(2)]
+    q = cv.quantities_of(fields)
+    assert np.array_equal(q["mass"], obj.mass) and np.array_equal(q["designs"], obj.designs)
+    assert all(math.isnan(v) for v in q["reliability"])
+    rec = cv.objectives_record(fields[0])
+    assert rec == obj.records()[0]
