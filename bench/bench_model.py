@@ -1,0 +1,103 @@
+"""Model speed (issue 3): batched delta against a per-sample solve_ivp loop, in one run.
+
+Prints, for the linear (exact modal) and nonlinear (implicit midpoint) paths:
+the batched wall time of the target sample count, the per-sample time of a
+straightforward ``scipy.integrate.solve_ivp`` loop on the same samples (Radau, the
+tolerance below, delta = max |u_tip| on a 0.1 ms grid), the speed-up ratio per sample,
+and the largest relative difference of delta between the two.
+
+Targets: 15,000 linear samples < 1 s, 100 nonlinear samples < 10 s; speed-up >= 100x
+(linear) and >= 10x (nonlinear), delta equal to 1 %.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from flexrbo_ros.model import manoeuvre as mv
+from flexrbo_ros.model.dynamics import build_system, tip_vibration
+from flexrbo_ros.model.parameters import ManipulatorParameters
+from flexrbo_ros.model.uncertainty import standard_normal_samples
+
+DESIGN = np.array([[2e-5, 0.0025, 0.029]])
+RTOL, ATOL = 1e-6, 1e-9  # delta ~ 1e-3 m: atol is 1e-6 of it
+LOOP_SAMPLES = 2  # solve_ivp (Radau) needs tens of seconds per sample: the stiff FE modes
+
+
+def best_of(f, repeat=3):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = f()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def solve_ivp_loop(params, u, nonlinear):
+    """delta of each sample by solve_ivp, one sample at a time (the baseline)."""
+    system = build_system(np.repeat(DESIGN, len(u), axis=0), params, u)
+    man = params.manoeuvre
+    t0, t1 = mv.window(man)
+    t_eval = np.linspace(0.0, t1, int(round(t1 / 1e-4)) + 1)
+    ti = system.matrices.mesh.tip_index
+    segments = mv.segments(man)
+
+    def unit_torque(t):
+        for seg in segments:
+            if seg.t0 <= t < seg.t1:
+                return float(seg.value(np.array([t]))[0])
+        return 0.0
+
+    out = np.empty(len(u))
+    for s in range(len(u)):
+        M0, K, Mpp = system.matrices.M[s], system.matrices.K[s], system.matrices.M_elastic[s]
+        scale = system.torque_scale[s]
+        d = M0.shape[0]
+        Minv = np.linalg.inv(M0)
+
+        def rhs(t, y):
+            q, v = y[:d], y[d:]
+            f = -K @ q
+            f[0] += scale * unit_torque(t)
+            if not nonlinear:
+                return np.concatenate([v, Minv @ f])
+            psi, psid = q[1:], v[1:]
+            Mpsi = Mpp @ psi
+            M = M0.copy()
+            M[0, 0] += psi @ Mpsi
+            f[0] -= 2 * v[0] * (psid @ Mpsi)
+            f[1:] += v[0] ** 2 * Mpsi
+            return np.concatenate([v, np.linalg.solve(M, f)])
+
+        jac = np.block([[np.zeros((d, d)), np.eye(d)], [-Minv @ K, np.zeros((d, d))]])
+        sol = solve_ivp(rhs, (0.0, t1), np.zeros(2 * d), method="Radau", jac=jac, rtol=RTOL, atol=ATOL, t_eval=t_eval)
+        sel = t_eval >= t0
+        out[s] = np.max(np.abs(sol.y[ti, sel]))
+    return out
+
+
+def main() -> int:
+    params = ManipulatorParameters()
+    ok = True
+    for fidelity, n, target_s, target_ratio in (("linear", 15000, 1.0, 100.0), ("nonlinear", 100, 10.0, 10.0)):
+        u = standard_normal_samples(n, 3, seed=1)
+        t_batch, delta = best_of(lambda: tip_vibration(DESIGN, params, u, fidelity=fidelity), 3 if fidelity == "linear" else 1)
+        t_loop, delta_loop = best_of(lambda: solve_ivp_loop(params, u[:LOOP_SAMPLES], fidelity == "nonlinear"), 1)
+        per_batch = t_batch / n
+        per_loop = t_loop / LOOP_SAMPLES
+        ratio = per_loop / per_batch
+        diff = np.max(np.abs(delta[:LOOP_SAMPLES] / delta_loop - 1))
+        good = t_batch < target_s and ratio >= target_ratio and diff < 0.01
+        ok &= good
+        print(f"{fidelity:9s} batched {n:6d} samples: {t_batch:7.3f} s (target < {target_s:g} s) | "
+              f"solve_ivp loop: {per_loop * 1e3:8.1f} ms/sample over {LOOP_SAMPLES} | "
+              f"speed-up {ratio:8.0f}x (target >= {target_ratio:g}x) | max |delta diff| {diff:.2e} | "
+              f"{'OK' if good else 'MISSED'}")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
