@@ -63,7 +63,7 @@ def modal_damping_ratios(omega: np.ndarray, damping: Damping) -> np.ndarray:
         return np.zeros_like(omega)
     if damping.kind == "modal":
         return np.full_like(omega, damping.zeta)
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):
         zeta = damping.alpha / (2 * omega) + damping.beta * omega / 2
     zeta[omega == 0] = 0.0
     if np.any(zeta >= 1):

@@ -95,3 +95,18 @@ def test_bad_time_step_is_a_clear_error():
     system = build_system(DESIGNS[:1], PARAMS)
     with pytest.raises(ValueError, match="time step"):
         MidpointIntegrator(system, -1.0)
+
+
+@pytest.mark.parametrize("damping", [{"damping.kind": "modal", "damping.zeta": 0.02},
+                                     {"damping.kind": "rayleigh", "damping.beta": 4e-5}])
+def test_damped_integration_matches_the_exact_damped_modal_solution(damping):
+    params = PARAMS.override(damping)
+    system = build_system(DESIGNS[:2], params)
+    exact = linear_response(system)
+    r = integrate(system, dt=1.25e-4, nonlinear=False)
+    ref = exact.evaluate(r.t)["u"]
+    assert np.max(np.abs(r.u - ref)) < 3e-3 * np.max(np.abs(ref))
+    # after the slew the residual decays: the last 0.2 s are far below the undamped residual
+    undamped = linear_response(build_system(DESIGNS[:2], PARAMS)).evaluate(r.t)["u"]
+    late = r.t > 1.3
+    assert np.all(np.max(np.abs(ref[:, late]), axis=1) < np.max(np.abs(undamped[:, late]), axis=1))
