@@ -124,8 +124,13 @@ def run(args: argparse.Namespace) -> int:
         try:
             res = optimise(s, params=params, evaluation=evaluation, settings=settings, checkpoint=ckpt,
                            resume=args.resume, progress=bar)
-        finally:
+        except KeyboardInterrupt:
             bar.close()
+            if ckpt is not None and ckpt.exists():
+                print(f"flexrbo: {s.label} stopped; the last finished generation is in {ckpt}: "
+                      "run the same command with --resume to continue", file=sys.stderr)
+            raise
+        bar.close()
         results.append(res)
         if folder is not None:
             write_outputs(res, folder, plots=not args.no_plots)
