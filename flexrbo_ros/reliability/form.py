@@ -275,8 +275,8 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
                 f"stalled on the limit state at iteration {out.iterations}: |g|/scale = "
                 f"{abs(g_before) / scale:.2e} <= tol, but 1 - |alpha.u|/|u| = {misalign:.2e} > "
                 f"stationarity_tol and the merit function no longer decreases (g is not smooth "
-                f"or is noisy here at the scale of fd_step, e.g. a kink); |beta| is uncertain by "
-                f"about {misalign:.1e} relative (linearised); not converged",
+                f"or is noisy here at the scale of fd_step, e.g. a kink); beta is that of the last "
+                f"iterate and may be inaccurate; not converged",
             )
         if tiny or not accepted:
             what = (f"no sufficient decrease of the merit function after {trial} trial steps"

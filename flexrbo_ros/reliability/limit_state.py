@@ -75,8 +75,9 @@ class ManipulatorLimitState:
 
     Calling ``ls(u, k_index)`` with ``u`` ``(N, dim)`` and ``k_index`` ``(N,)`` returns
     the ``(N,)`` values of ``G`` for row n of ``u`` at design ``k_index[n]`` in ONE model
-    call (``k_index`` may be omitted when K = 1). ``evaluations`` and ``calls`` count the
-    model runs (rows) and the model calls made through this object.
+    call (``k_index`` may be omitted when K = 1). ``evaluations``, ``calls`` and
+    ``model_seconds`` count the model runs (rows), the model calls and the wall time
+    spent in the model through this object.
     """
 
     def __init__(self, designs, params: ManipulatorParameters | None = None, *,
@@ -97,6 +98,7 @@ class ManipulatorLimitState:
         self.limit = float(self.params.limits.vibration)
         self.evaluations = 0
         self.calls = 0
+        self.model_seconds = 0.0
 
     @property
     def K(self) -> int:
@@ -131,8 +133,12 @@ class ManipulatorLimitState:
             raise ValueError(f"k_index out of range for K={self.K} designs")
         self.calls += 1
         self.evaluations += len(u)
-        return tip_vibration(self.designs[k_index], self.params, u, uncertainty=self.uncertainty,
-                             fidelity=self.fidelity, **self.model_options)
+        t = time.perf_counter()
+        try:
+            return tip_vibration(self.designs[k_index], self.params, u, uncertainty=self.uncertainty,
+                                 fidelity=self.fidelity, **self.model_options)
+        finally:
+            self.model_seconds += time.perf_counter() - t
 
     def __call__(self, u, k_index=None) -> np.ndarray:
         return self.limit - self.delta(u, k_index)

@@ -1,0 +1,101 @@
+"""Reliability speed (issue 4), measured side by side in one run.
+
+1. MCS (Latin hypercube) with 15,000 samples of one design: wall time (target < 1 s),
+   next to one tip_vibration call on the same 15,000 points (the model's share).
+2. FORM for one design: wall time (target < 50 ms), model runs and calls.
+3. FORM for a population of 45 designs: one batched design_reliability call against
+   45 separate calls (target >= 10x), with the largest difference in R between them,
+   and the same split for the time spent inside the model (tip_vibration) and outside it
+   (the engine): the model's cost per run in big calls bounds what batching can gain.
+
+    python bench/bench_reliability.py [--repeat 3]
+
+Exit status 1 if a target is missed (the lines say which).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from flexrbo_ros.model.dynamics import tip_vibration
+from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, ManipulatorParameters
+from flexrbo_ros.reliability import ManipulatorLimitState, design_reliability
+from flexrbo_ros.reliability.sampling import _lhs_normal
+
+DESIGN = np.array([2e-5, 0.002, 0.029])  # R about 0.14: a design point well inside the domain
+POPULATION = 45
+
+
+def best_of(f, repeat):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = f()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def line(name, value, target, good, extra=""):
+    print(f"{name:52s} {value:>14s}   target {target:<10s} {'OK' if good else 'MISSED'}{('   ' + extra) if extra else ''}")
+    return good
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3, help="best of N repeats (default 3)")
+    args = ap.parse_args()
+    params = ManipulatorParameters()
+    ok = True
+
+    # warm-up (imports, caches)
+    design_reliability(DESIGN, params)
+
+    # 1. MCS 15,000 of one design
+    t_mcs, mcs = best_of(lambda: design_reliability(DESIGN, params, method="lhs", samples=15000, seed=0)[0], args.repeat)
+    u = _lhs_normal(np.random.default_rng(0), 15000, 3)
+    t_model, _ = best_of(lambda: tip_vibration(DESIGN[None], params, u), args.repeat)
+    ok &= line("MCS (LHS) 15,000 samples, one design", f"{t_mcs:.3f} s", "< 1 s", t_mcs < 1.0,
+               f"R = {mcs.reliability:.4f}; the model call alone {t_model:.3f} s ({t_model / t_mcs:.0%})")
+
+    # 2. FORM one design
+    t_form, form = best_of(lambda: design_reliability(DESIGN, params)[0], max(args.repeat, 5))
+    ok &= line("FORM, one design", f"{t_form * 1e3:.1f} ms", "< 50 ms", t_form < 0.05,
+               f"R = {form.reliability:.4f}, beta = {form.beta:.4f}, {form.evaluations} model runs in "
+               f"{form.calls} calls, converged={form.converged}")
+
+    # 3. FORM for 45 designs: batched against separate calls, side by side
+    rng = np.random.default_rng(0)
+    pop = DESIGN_LOWER + (DESIGN_UPPER - DESIGN_LOWER) * rng.random((POPULATION, 3))
+    lss: dict[str, list] = {"batched": [], "separate": []}
+
+    def batched():
+        ls = ManipulatorLimitState(pop, params)
+        lss["batched"] = [ls]
+        return design_reliability(pop, params, limit_state=ls)
+
+    def separate():
+        lss["separate"] = [ManipulatorLimitState(x, params) for x in pop]
+        return [design_reliability(x, params, limit_state=ls)[0] for x, ls in zip(pop, lss["separate"])]
+
+    t_batch, batch = best_of(batched, args.repeat)
+    m_batch = sum(ls.model_seconds for ls in lss["batched"])
+    t_sep, sep = best_of(separate, args.repeat)
+    m_sep = sum(ls.model_seconds for ls in lss["separate"])
+    ratio = t_sep / t_batch
+    d_r = max(abs(a.reliability - b.reliability) for a, b in zip(batch, sep))
+    runs_b = lss["batched"][0].evaluations
+    calls_b = lss["batched"][0].calls
+    calls_s = sum(ls.calls for ls in lss["separate"])
+    ok &= line(f"FORM, {POPULATION} designs: 45 separate calls / 1 batched", f"{ratio:.1f}x", ">= 10x", ratio >= 10.0,
+               f"batched {t_batch:.3f} s, separate {t_sep:.3f} s; max |R_batched - R_separate| = {d_r:.1e}")
+    print(f"{'  of which in the model':52s} {m_sep / m_batch:>13.1f}x   batched: {m_batch:.3f} s in {calls_b} calls "
+          f"({runs_b} runs, {m_batch / runs_b * 1e3:.3f} ms/run); separate: {m_sep:.3f} s in {calls_s} calls "
+          f"({m_sep / calls_s * 1e3:.2f} ms/call); engine overhead {t_batch - m_batch:.3f} s / {t_sep - m_sep:.3f} s")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
