@@ -19,8 +19,12 @@ Full-ROS equivalents::
 
 The reliability and designs calls go to ``--server`` or to the first EvaluateDesigns
 server found; ``optimise`` prints the same JSON as ``flexrbo optimise --json`` (with a
-progress bar from the action's feedback on a terminal). A refused request exits with
-status 1 and the node's message; no answer within ``--timeout`` exits with status 3.
+progress bar from the action's feedback on a terminal); ``reliability --json`` prints the
+keys of ``flexrbo reliability --json`` that the service carries (all but
+importance_factors, iterations, samples, variable_names). Model parameters
+(``--params``/``--set``) and the FORM budget (``--max-evaluations``) are the servers'
+own: they are node parameters, not request fields. A refused request exits with status
+1 and the node's message; no answer within ``--timeout`` exits with status 3.
 """
 
 from __future__ import annotations
@@ -47,8 +51,9 @@ def _common(p: argparse.ArgumentParser, timeout: float) -> None:
 def _reliability_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", default="", choices=["", "form", "mcs", "lhs", "is"],
                    help="reliability method (default: the server's, form)")
-    p.add_argument("--samples", type=int, default=0, help="samples of mcs/lhs/is (default: the server's)")
-    p.add_argument("--seed", type=int, default=-1, help="seed of the samples (default: the server's, 0)")
+    p.add_argument("--samples", type=int, default=0, metavar="N",
+                   help="samples of mcs/lhs/is (default: the server's, else 15000 for mcs/lhs, 2000 for is)")
+    p.add_argument("--seed", type=int, default=-1, help="seed of every random draw (default: the server's, 0)")
     p.add_argument("--fidelity", default="", choices=["", "linear", "nonlinear"], help="model of the limit state")
     p.add_argument("--uncertainty", default="", choices=["", "lumped", "field"], help="uncertainty model")
     p.add_argument("--server", default="", metavar="NAME",
@@ -164,21 +169,29 @@ def _reliability(args, s) -> int:
     res = _call(s, EvaluateReliability, f"{server}/evaluate_reliability", req, args.timeout)
     if not res.success:
         return _refused(res.message)
-    rec = cv.reliability_record(to_dict(res))
+    rec = cv.reliability_record(to_dict(res), args.design)
     if args.json:
         print_json(rec)
         return 0
-    rows = [("server", server), ("method", rec["method"]), ("reliability", f"{rec['reliability']:.6g}"),
-            ("beta", f"{rec['beta']:.6g}" if rec["beta"] is not None else "inf"),
-            ("failure_probability", f"{rec['failure_probability']:.6g}"),
-            ("model_evaluations", str(rec["model_evaluations"])), ("converged", str(rec["converged"]))]
-    if rec["design_point"]:
-        rows.append(("design_point (standard)", " ".join(f"{v:.4g}" for v in rec["design_point"]["standard"])))
-        rows += [(f"  {n}", f"{v:.6g}") for n, v in rec["design_point"]["physical"].items()]
-    if rec["std_error"]:
-        rows.append(("std_error", f"{rec['std_error']:.3g}"))
-    rows += [("ci95", " ".join("nan" if v is None else f"{v:.6g}" for v in rec["ci95"])),
-             ("elapsed_s", f"{rec['elapsed_s']:.3f}")]
+
+    def num(v, fmt=".6g"):
+        return "n/a" if v is None else format(v, fmt)
+
+    rows = [("server", server),
+            ("design [I_m1 kg m^2, h m, b m]", " ".join(f"{v:.6g}" for v in rec["design"])),
+            ("method", rec["method"]),
+            ("reliability R_f", num(rec["reliability"], ".4f")),
+            ("beta", num(rec["beta"], ".4f")),
+            ("failure_probability", num(rec["failure_probability"], ".4g"))]
+    if rec["ci95"] is not None:
+        rows += [("std_error", num(rec["std_error"], ".3g")),
+                 ("ci95 (failure probability)", f"[{num(rec['ci95'][0], '.4g')}, {num(rec['ci95'][1], '.4g')}]")]
+    rows += [("model_evaluations", str(rec["model_evaluations"])), ("converged", str(rec["converged"]))]
+    if rec["design_point_physical"]:
+        rows.append(("design_point (u)", " ".join(f"{v:.4g}" for v in rec["design_point"])))
+        if len(rec["design_point_physical"]) <= 6:
+            rows += [(f"  {k}", f"{v:.6g}") for k, v in rec["design_point_physical"].items()]
+    rows += [("elapsed_s", f"{rec['elapsed_s']:.3f}"), ("message", rec["message"])]
     print_table(rows)
     return 0
 

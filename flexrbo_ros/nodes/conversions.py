@@ -379,24 +379,35 @@ def _jsonable_float(v: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def reliability_record(fields: Mapping[str, Any]) -> dict[str, Any]:
-    """EvaluateReliability.Response fields -> the JSON keys of ``flexrbo reliability``."""
+def reliability_record(fields: Mapping[str, Any], design: Sequence[float] | None = None) -> dict[str, Any]:
+    """EvaluateReliability.Response fields -> the JSON of ``flexrbo reliability --json``.
+
+    The keys and values are those of the in-process command, except the ones the
+    service does not carry (``importance_factors``, ``iterations``, ``samples``,
+    ``variable_names``), which are left out."""
     names = list(fields["design_point_names"])
     phys = [float(v) for v in fields["design_point_physical"]]
     std = [float(v) for v in fields["design_point_standard"]]
-    return {
-        "method": fields["method"],
+    sampling = fields["method"] != "form"
+    ci = [_jsonable_float(v) for v in fields["ci95"]]
+    out = {"method": fields["method"]}
+    if design is not None:
+        out["design"] = [float(v) for v in design]
+    out.update({
         "reliability": _jsonable_float(fields["reliability"]),
         "beta": _jsonable_float(fields["beta"]),
         "failure_probability": _jsonable_float(fields["failure_probability"]),
         "model_evaluations": int(fields["model_evaluations"]),
         "converged": bool(fields["converged"]),
-        "design_point": ({"standard": std, "physical": dict(zip(names, phys))} if std else None),
-        "std_error": _jsonable_float(fields["std_error"]),
-        "ci95": [_jsonable_float(v) for v in fields["ci95"]],
-        "elapsed_s": float(fields["elapsed_s"]),
         "message": fields["message"],
-    }
+        "design_point": std or None,
+        "design_point_physical": dict(zip(names, phys)) if std and phys else None,
+        "std_error": _jsonable_float(fields["std_error"]) if sampling else None,
+        "ci95": ci if sampling else None,
+        "reliability_ci95": ([None if v is None else 1.0 - v for v in ci[::-1]]) if sampling else None,
+        "elapsed_s": float(fields["elapsed_s"]),
+    })
+    return out
 
 
 
