@@ -111,4 +111,8 @@ def run(args: argparse.Namespace) -> int:
             rows += [(f"  {k}", f"{v:.6g}") for k, v in rec["design_point_physical"].items()]
     rows += [("elapsed_s", f"{rec['elapsed_s']:.3f}"), ("message", rec["message"])]
     print_table(rows)
+    from flexrbo_ros.model.parameters import within_bounds
+
+    if not within_bounds(x)[0]:
+        print("note: the design lies outside the optimisation bounds of Table 6")
     return 0

@@ -125,6 +125,18 @@ def test_field_mode_form_agrees_with_mcs():
     assert f.physical_names[-1] == "tip_mass" and len(f.physical_names) == 2 * 4 + 1
 
 
+def test_nonlinear_fidelity_is_passed_to_the_model():
+    # D8: for these slews the nonlinear terms are ~phi_dot^2 / omega_1^2 ~ 1e-5 of the
+    # linear ones, so the two fidelities agree closely -- but not to round-off
+    u = np.array([[0.0, 0.0, 0.0], [1.0, -0.5, 0.8]])
+    lin = ManipulatorLimitState(TABLE2[1]).delta(u)
+    ls = ManipulatorLimitState(TABLE2[1], fidelity="nonlinear")
+    non = ls.delta(u)
+    assert ls.fidelity == "nonlinear" and ls.calls == 1
+    np.testing.assert_allclose(non, lin, rtol=0.02)
+    assert np.any(non != lin)
+
+
 @pytest.mark.parametrize("kwargs, match", [
     (dict(method="sorm"), "method"),
     (dict(method="form", samples=100), "samples"),
