@@ -205,6 +205,28 @@ class Suite:
         self.stop()
 
 
+def worker_config(path: str, workers: int, folder: str) -> str:
+    """A copy of the ROS parameter file ``path`` in which the section ``/flexrbo/reliability``
+    also applies to ``/flexrbo/reliability_1`` ... ``_<workers>`` (unless they have their
+    own), as the launch file does."""
+    import copy
+
+    import yaml
+
+    with open(path, encoding="utf-8") as f:
+        data = yaml.safe_load(f) or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is not a ROS parameter file (a mapping of node names)")
+    section = data.get("/flexrbo/reliability")
+    if section is not None:
+        for k in range(1, workers + 1):
+            data.setdefault(f"/flexrbo/reliability_{k}", copy.deepcopy(section))  # no YAML aliases: rcl refuses them
+    out = os.path.join(folder, "flexrbo-params.yaml")
+    with open(out, "w", encoding="utf-8") as f:
+        yaml.safe_dump(data, f, sort_keys=False)
+    return out
+
+
 def model_ros_args(params_file: str, overrides: Sequence[str]) -> list[str]:
     """``-p`` arguments for the model parameters of every node."""
     out = []
@@ -226,11 +248,14 @@ def run(args: argparse.Namespace) -> int:
         if not 0 <= args.domain_id <= 232:
             raise CLIError("--domain-id must be in 0..232")
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
-    ros_args = model_ros_args(args.params, args.overrides)
-    if args.config:
+    ros_args: list[str] = []
+    if args.config:  # first: the -p model arguments below override the file (the last value wins)
+        import tempfile
+
         if not os.path.isfile(args.config):
             raise CLIError(f"no such parameter file: {args.config}")
-        ros_args += ["--params-file", os.path.abspath(args.config)]
+        ros_args += ["--params-file", worker_config(args.config, args.workers, tempfile.mkdtemp(prefix="flexrbo-up-"))]
+    ros_args += model_ros_args(args.params, args.overrides)
     out_lock = threading.Lock()
 
     def echo(line: str) -> None:
