@@ -40,6 +40,9 @@ class _SegmentCoefficients:
     tip_cd: tuple[np.ndarray, ...] | None = None  # (c0, d0, c1, d1, c2, d2), (S, m) each
 
 
+GRID_LADDER = 1.125  #: ratio between the coarse-grid sizes samples are rounded up to
+
+
 class LinearResponse:
     """Closed-form modal response of S samples to a segmented torque.
 
@@ -148,7 +151,7 @@ class LinearResponse:
         S = self.omega.shape[0]
         t = np.asarray(t, dtype=float)
         tt = np.broadcast_to(t, (S, t.shape[-1])) if t.ndim == 1 else t
-        out = self._tip_at(tt, slice(0, S))
+        out = self._tip_at(tt, np.arange(S))
         if hub:
             out["phi"] = np.zeros(tt.shape)
             out["phid"] = np.zeros(tt.shape)
@@ -165,9 +168,9 @@ class LinearResponse:
                 out["phid"][r, cols] = np.einsum("qm,qm->q", hs, etad) + self.rigid_hub[r] * rgd
         return out
 
-    def _tip_at(self, tt: np.ndarray, rows: slice, derivatives: bool = True) -> dict[str, np.ndarray]:
-        """Exact tip u (and u', u'' if ``derivatives``) at per-sample times tt (R, k)."""
-        lo = rows.start
+    def _tip_at(self, tt: np.ndarray, rows: np.ndarray, derivatives: bool = True) -> dict[str, np.ndarray]:
+        """Exact tip u (and u', u'' if ``derivatives``) at per-sample times tt (R, k) of the
+        samples ``rows`` (R,) (indices)."""
         out = {k: np.zeros(tt.shape) for k in (("u", "ud", "udd") if derivatives else ("u",))}
         seg_idx = self._locate(tt)
         for k, c in enumerate(self._coef):
@@ -175,7 +178,7 @@ class LinearResponse:
             if r.size == 0:
                 continue
             s = tt[r, cols] - c.seg.t0
-            g = r + lo
+            g = rows[r]
             W = c.seg.freq
             ze = c.tip_z[g] * np.exp(1j * W * s) if c.seg.amp else None
             arg = self.omega_d[g] * s[:, None]
@@ -199,11 +202,11 @@ class LinearResponse:
             out["udd"][r, cols] = udd
         return out
 
-    def _tip_grid(self, grid: np.ndarray, rows: slice, n_modes: int) -> np.ndarray:
-        """Approximate tip u on a shared sorted grid (R, nt), summing the first ``n_modes``
-        elastic modes in float32 (a coarse search only; :meth:`_tip_at` is exact)."""
-        lo, hi = rows.start, rows.stop
-        out = np.zeros((hi - lo, grid.size), dtype=np.float32)
+    def _tip_grid(self, grid: np.ndarray, rows: np.ndarray, n_modes: int) -> np.ndarray:
+        """Approximate tip u on a shared sorted grid (R, nt) for the samples ``rows`` (R,),
+        summing the first ``n_modes`` elastic modes in float32 (a coarse search only;
+        :meth:`_tip_at` is exact)."""
+        out = np.zeros((len(rows), grid.size), dtype=np.float32)
         bounds = np.searchsorted(grid, [c.seg.t0 for c in self._coef] + [np.inf], side="left")
         for k, c in enumerate(self._coef):
             j0, j1 = bounds[k], bounds[k + 1]
@@ -241,8 +244,8 @@ class LinearResponse:
     ) -> tuple[np.ndarray, np.ndarray]:
         """``delta = max |u_tip(t)|`` over ``[t_start, t_end]`` (D8) and its time [s], (S,) each.
 
-        1. A grid of ``points_per_period`` points per period of the fastest first mode,
-           summing the first ``search_modes`` elastic modes, brackets the ``candidates``
+        1. A grid of at least ``points_per_period`` points per period of the sample's
+           first mode (the same for every sample whatever else is in the call), summing the first ``search_modes`` elastic modes, brackets the ``candidates``
            highest local maxima of each sample.
         2. Each bracket (two grid cells) is scanned with ``local_points`` exact evaluations
            (all modes), and the best point is polished by Newton steps on ``u' = 0``,
@@ -252,20 +255,31 @@ class LinearResponse:
         ``grid_elements`` grid values (cache-sized: larger blocks are slower, not faster).
         """
         S = self.omega.shape[0]
-        period = 2 * np.pi / np.max(self.omega_d[:, 0])
-        n = max(int(np.ceil((t_end - t_start) / period * points_per_period)) + 1, 3)
+        best = np.empty(S)
+        best_t = np.empty(S)
+        # each sample's grid depends on its own first frequency only (never on the other
+        # samples of the call), rounded up a geometric ladder so that samples of similar
+        # frequency share one grid and are evaluated together
+        need = (t_end - t_start) * self.omega_d[:, 0] / (2 * np.pi) * points_per_period + 1
+        step = np.ceil(np.log(np.maximum(need, 16.0) / 16.0) / np.log(GRID_LADDER))
+        n_rows = np.ceil(16.0 * GRID_LADDER**step).astype(int) + 1
+        for n in np.unique(n_rows):
+            members = np.nonzero(n_rows == n)[0]
+            self._peak_on_grid(members, int(n), t_start, t_end, search_modes, candidates, local_points,
+                               newton_iterations, grid_elements, best, best_t)
+        return best, best_t
+
+    def _peak_on_grid(self, members, n, t_start, t_end, search_modes, candidates, local_points, newton_iterations,
+                      grid_elements, best, best_t) -> None:
         grid = np.linspace(t_start, t_end, n)
         h = grid[1] - grid[0]
         chunk = max(1, int(grid_elements // n))
-        best = np.empty(S)
-        best_t = np.empty(S)
         k = min(candidates, n - 2)
         offsets = np.linspace(-h, h, local_points)
         hs = offsets[1] - offsets[0]
-        for lo in range(0, S, chunk):
-            hi = min(S, lo + chunk)
-            rows = slice(lo, hi)
-            R = hi - lo
+        for lo in range(0, len(members), chunk):
+            rows = members[lo : lo + chunk]
+            R = len(rows)
             a = np.abs(self._tip_grid(grid, rows, search_modes))
             # the k highest local maxima of the coarse grid (distinct peaks, not k points
             # of one broad peak), ranked by the vertex of the parabola through each one
@@ -299,6 +313,5 @@ class LinearResponse:
             t_all = np.concatenate([tb, t[np.arange(R), j][:, None], np.broadcast_to(np.array([t_start, t_end]), (R, 2))], axis=1)
             val = np.abs(self._tip_at(t_all, rows, derivatives=False)["u"])
             j = np.argmax(val, axis=1)
-            best[lo:hi] = val[np.arange(R), j]
-            best_t[lo:hi] = t_all[np.arange(R), j]
-        return best, best_t
+            best[rows] = val[np.arange(R), j]
+            best_t[rows] = t_all[np.arange(R), j]

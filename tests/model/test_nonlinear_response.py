@@ -85,7 +85,8 @@ def test_refined_peak_matches_a_dense_scan_of_the_exact_response():
     # the search refines the peak of the resolved modes; the highest FE modes add a ripple
     # of ~1e-5 relative that it does not chase
     np.testing.assert_allclose(delta, brute, rtol=1e-4)
-    np.testing.assert_allclose(t_peak, t[np.argmax(u, axis=1)], atol=5e-4)
+    # the top is flat (ringing on a slow peak): its time is ill-conditioned, its value is not
+    np.testing.assert_allclose(t_peak, t[np.argmax(u, axis=1)], atol=1e-3)
     # the coarse grid alone (what the refinement improves on) is much worse
     coarse = np.max(u[:, ::2000], axis=1)
     assert np.max(np.abs(coarse / brute - 1)) > 10 * np.max(np.abs(delta / brute - 1))
@@ -110,3 +111,13 @@ def test_damped_integration_matches_the_exact_damped_modal_solution(damping):
     undamped = linear_response(build_system(DESIGNS[:2], PARAMS)).evaluate(r.t)["u"]
     late = r.t > 1.3
     assert np.all(np.max(np.abs(ref[:, late]), axis=1) < np.max(np.abs(undamped[:, late]), axis=1))
+
+
+def test_delta_of_a_sample_does_not_depend_on_the_rest_of_the_batch():
+    """A service answering one design must give what a population call gives for it."""
+    rng = np.random.default_rng(5)
+    designs = np.column_stack([rng.uniform(5e-6, 5e-5, 30), rng.uniform(1e-3, 3e-3, 30), rng.uniform(0.025, 0.03, 30)])
+    u = standard_normal_samples(30, 3, seed=2)
+    together = tip_vibration(designs, PARAMS, u)
+    alone = np.array([tip_vibration(designs[i : i + 1], PARAMS, u[i : i + 1])[0] for i in range(30)])
+    np.testing.assert_array_equal(together, alone)
