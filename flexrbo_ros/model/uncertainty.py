@@ -31,6 +31,7 @@ from .random_field import KLExpansion, kl_expansion
 from .section import area, second_moment
 
 UNCERTAINTY_MODES = ("lumped", "field")
+FLOOR = 0.01  #: E and rho never fall below 1 % of their mean (physical values too)
 
 
 @dataclass(frozen=True)
@@ -127,8 +128,8 @@ class UncertaintyModel:
                 e_mult = self._field_multipliers(u[:, :k], unc.cov_youngs_modulus)
                 r_mult = self._field_multipliers(u[:, k : 2 * k], unc.cov_density)
             mp = np.maximum(mp0 * (1 + unc.cov_tip_mass * u[:, -1]), 0.0)
-            e_mult = np.maximum(e_mult, 0.01)
-            r_mult = np.maximum(r_mult, 0.01)
+            e_mult = np.maximum(e_mult, FLOOR)
+            r_mult = np.maximum(r_mult, FLOOR)
         rho_a = (rho0 * A).reshape(shape) * r_mult
         ei = (E0 * I).reshape(shape) * e_mult
         J = rigid_inertia(I_m, rho0 * A, mp0, p.link.length)
@@ -142,16 +143,16 @@ class UncertaintyModel:
         u = np.atleast_2d(np.asarray(u, float))
         p = self.params
         unc = p.uncertainty
-        mp = p.tip.mass * (1 + unc.cov_tip_mass * u[:, -1:])
+        mp = p.tip.mass * np.maximum(1 + unc.cov_tip_mass * u[:, -1:], 0.0)
         if self.mode == "lumped":
-            E = p.material.youngs_modulus * (1 + unc.cov_youngs_modulus * u[:, :1])
-            rho = p.material.density * (1 + unc.cov_density * u[:, 1:2])
+            E = p.material.youngs_modulus * np.maximum(1 + unc.cov_youngs_modulus * u[:, :1], FLOOR)
+            rho = p.material.density * np.maximum(1 + unc.cov_density * u[:, 1:2], FLOOR)
             return ["youngs_modulus", "density", "tip_mass"], np.hstack([E, rho, mp])
         m = self.mesh
         k = self.n_fields * unc.n_kl
         mid = (np.arange(m.n_elements) + 0.5) * m.element_length
-        E = p.material.youngs_modulus * self._field_multipliers(u[:, :k], unc.cov_youngs_modulus, mid[:, None])[:, :, 0]
-        rho = p.material.density * self._field_multipliers(u[:, k : 2 * k], unc.cov_density, mid[:, None])[:, :, 0]
+        E = p.material.youngs_modulus * np.maximum(self._field_multipliers(u[:, :k], unc.cov_youngs_modulus, mid[:, None])[:, :, 0], FLOOR)
+        rho = p.material.density * np.maximum(self._field_multipliers(u[:, k : 2 * k], unc.cov_density, mid[:, None])[:, :, 0], FLOOR)
         names = [f"youngs_modulus@x={x:.4g}" for x in mid] + [f"density@x={x:.4g}" for x in mid] + ["tip_mass"]
         return names, np.hstack([E, rho, mp])
 
