@@ -53,9 +53,11 @@ def report(label, res, wall, timings):
         print(f"  model runs per design (FORM)    {res.model_runs / res.evaluations:8.1f}")
     print(f"  per generation: evaluator       {1e3 * t_eval / gens:8.1f} ms  (objectives {1e3 * model_s / gens:.1f} ms, "
           f"reliability {1e3 * rel_s / gens:.1f} ms)")
-    print(f"  per generation: pymoo + driver  {1e3 * t_over / gens:8.1f} ms  (incl. hypervolume, checkpoint)")
-    rest = wall - t_eval - t_over
-    print(f"  set-up and final report         {rest:8.2f} s  (objective ranges, final solutions' quantities)")
+    print(f"  per generation: pymoo + driver  {1e3 * t_over / gens:8.1f} ms  (selection, variation, survival, hypervolume)")
+    tm = res.timings
+    print(f"  per generation: checkpoint      {1e3 * tm['checkpoint_s'] / gens:8.1f} ms  (pickle, fsync, os.replace)")
+    print(f"  set-up / final solutions        {tm['setup_s']:8.2f} s / {tm['final_s']:.2f} s  (objective ranges; "
+          "quantities the search did not need)")
     print(f"  evaluator share of the run      {100 * t_eval / wall:8.1f} %")
     return wall
 

@@ -184,7 +184,7 @@ class GenerationRecord:
     best: tuple  #: type I: best objective (natural sign); else ()
     elapsed_s: float  #: wall time of the run so far (over resumes)
     evaluation_s: float  #: this generation: time in the evaluator
-    overhead_s: float  #: this generation: time in pymoo and the driver (incl. checkpoint)
+    overhead_s: float  #: this generation: time in pymoo and the driver's bookkeeping (not the checkpoint write)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -212,6 +212,8 @@ class OptimisationResult:
     nadir: np.ndarray
     resumed: bool = False
     params: dict = field(default_factory=dict)
+    #: wall time of this session by part [s]: setup, evaluation, pymoo, checkpoint, final
+    timings: dict = field(default_factory=dict)
 
     @property
     def feasible(self) -> bool:
@@ -238,6 +240,7 @@ class OptimisationResult:
             "model_runs": self.model_runs,
             "elapsed_s": self.elapsed_s,
             "resumed": self.resumed,
+            "timings": dict(self.timings),
             "hypervolume": [r.hypervolume for r in self.history],
             "history": [r.to_dict() for r in self.history],
             "parameters": self.params,
@@ -428,6 +431,7 @@ def optimise(
     if resume and ckpt is None:
         raise ValueError("resume needs a checkpoint path (--out DIR)")
 
+    t_start = time.perf_counter()
     state = None
     if resume and ckpt.exists():
         state = load_checkpoint(ckpt, pb)
@@ -447,7 +451,7 @@ def optimise(
     history: list[GenerationRecord] = state["history"]
     ideal, nadir = state["ideal"], state["nadir"]
     elapsed0 = state["elapsed_s"]
-    t_start = time.perf_counter()
+    timings = {"setup_s": time.perf_counter() - t_start, "evaluation_s": 0.0, "pymoo_s": 0.0, "checkpoint_s": 0.0}
     status = "completed"
     while algorithm.has_next():
         if cancel is not None and cancel():
@@ -465,18 +469,23 @@ def optimise(
                       elapsed0 + t3 - t_start, t2 - t1, (t1 - t0) + (t3 - t2))
         history.append(rec)
         state["elapsed_s"] = rec.elapsed_s
+        timings["evaluation_s"] += rec.evaluation_s
+        timings["pymoo_s"] += rec.overhead_s
         if ckpt is not None:
             save_checkpoint(ckpt, state, pb)
+            timings["checkpoint_s"] += time.perf_counter() - t3
         if progress is not None:
             progress(rec)
+    t_final = time.perf_counter()
     if not algorithm.is_initialized:  # cancelled before the first generation
         X, F, CV, sols = np.empty((0, 3)), np.empty((0, spec.n_obj)), np.empty(0), []
     else:
         X, F, CV, sols = _solutions(spec, params, evaluation, algorithm, final_evaluator)
+    timings["final_s"] = time.perf_counter() - t_final
     return OptimisationResult(
         problem=spec, settings=settings, evaluation=evaluation, designs=X, F=F, CV=CV, solutions=sols,
         history=list(history), evaluations=int(algorithm.evaluator.n_eval),
         model_runs=int(state["model_runs"]),
         elapsed_s=float(elapsed0 + time.perf_counter() - t_start), status=status,
-        ideal=ideal, nadir=nadir, resumed=resumed, params=params.to_dict(),
+        ideal=ideal, nadir=nadir, resumed=resumed, params=params.to_dict(), timings=timings,
     )

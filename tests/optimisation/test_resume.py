@@ -116,6 +116,7 @@ def test_resume_without_checkpoint_starts_afresh(tmp_path):
 def test_atomic_write_keeps_the_old_file_on_failure(tmp_path, monkeypatch):
     p = tmp_path / "f.bin"
     atomic.atomic_write_bytes(p, b"old")
+    assert p.stat().st_mode & 0o777 == 0o644  # not mkstemp's 0600
 
     def boom(src, dst):
         raise OSError("disk full")
