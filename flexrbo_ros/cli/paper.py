@@ -25,18 +25,6 @@ SECTIONS = ("model", "kl", "mcs", "table2", "fig8", "optimisation")
 
 # ---- the paper's numbers (typed from the text) ---------------------------------------
 PAPER_OMEGA = (69.06, 599.41)  # rad/s, Sect. 4.1
-PAPER_TABLE2 = [  # design, R_f MCS, R_f FORM, n_f FORM (MCS: 15000)
-    ((2e-5, 0.0025, 0.0290), 0.7113, 0.7268, 73),
-    ((2e-5, 0.0020, 0.0290), 0.3121, 0.3212, 74),
-    ((2e-5, 0.0010, 0.0290), 0.0181, 0.0178, 57),
-    ((5e-5, 0.0025, 0.0290), 0.6913, 0.6870, 55),
-    ((5e-5, 0.0020, 0.0290), 0.3120, 0.3212, 75),
-    ((5e-5, 0.0010, 0.0290), 0.0219, 0.0178, 58),
-    ((5e-5, 0.0025, 0.0250), 0.0928, 0.0934, 127),
-    ((5e-5, 0.0010, 0.0250), 0.0008, 0.0000, 72),
-    ((5e-6, 0.0025, 0.0270), 0.2965, 0.2978, 95),
-    ((5e-6, 0.0010, 0.0270), 0.0010, 0.0000, 79),
-]
 PAPER_TABLE4 = {  # (problem, R(l)) -> (design, objective value)
     ("I-a", 0.0): ((5.4130e-6, 0.0011, 0.0300), 0.1107),
     ("I-a", 0.33): ((2.8435e-5, 0.0023, 0.0280), 0.1180),
@@ -322,35 +310,18 @@ def section_mcs(ctx: Context) -> str:
 # ---- Table 2 ---------------------------------------------------------------------------
 
 def section_table2(ctx: Context) -> str:
-    import numpy as np
+    """Table 2 by the reliability CLI's own implementation (flexrbo table2)."""
+    from flexrbo_ros.cli import table2
 
-    from flexrbo_ros.reliability.limit_state import design_reliability
-
-    p = ctx.params
-    X = np.array([d for d, *_ in PAPER_TABLE2])
-    t = time.perf_counter()
-    form = design_reliability(X, p, method="form")
-    t_form = time.perf_counter() - t
-    t = time.perf_counter()
-    mcs = design_reliability(X, p, method="lhs", samples=ctx.mcs_samples, seed=0)
-    t_mcs = time.perf_counter() - t
-    rows, err = [], []
-    for (d, r_mcs, r_form, n_form), f, m in zip(PAPER_TABLE2, form, mcs):
-        err.append(abs(f.reliability - m.reliability))
-        rows.append((f"[{d[0]:.0e} {d[1]:.4f} {d[2]:.4f}]", f"{m.reliability:.4f}", f"{f.reliability:.4f}",
-                     f"{m.evaluations}", f"{f.evaluations}{'' if f.converged else ' (not converged)'}",
-                     f"{r_mcs:.4f}", f"{r_form:.4f}", n_form))
-    md = ["## Table 2: reliability by MCS (Latin hypercube) and FORM", "",
-          _table(["x_d = [I_m1 h b]", "R_f MCS", "R_f FORM", "n_f MCS", "n_f FORM", "paper R_f MCS", "paper R_f FORM", "paper n_f FORM"], rows), "",
-          f"Largest |R_f FORM - R_f MCS| here: {max(err):.4f} (paper: 0.0092). FORM {t_form:.2f} s for the ten designs, "
-          f"MCS {t_mcs:.2f} s ({ctx.mcs_samples} samples each).", ""]
+    tab = table2.compute(ctx.params, samples=ctx.mcs_samples, seed=0)
+    text = table2.markdown(tab).replace("# Table 2", "## Table 2", 1)
+    r_mcs = [r["R_mcs"] for r in tab["rows"]]
     ctx.differences.append((
-        "Table 2 reliabilities", "0.0008..0.7113 (MCS)",
-        f"{min(m.reliability for m in mcs):.4f}..{max(m.reliability for m in mcs):.4f} (MCS)",
+        "Table 2 reliabilities", "0.0008..0.7113 (MCS)", f"{min(r_mcs):.4f}..{max(r_mcs):.4f} (MCS)",
         "The manoeuvre and the vibration measure are not given in the paper (Fig. 4b lost); D7/D8 choose a smooth slew "
         "and the peak dynamic deflection, which is smooth in the design. The trends (R_f rising with h and b) and the "
         "FORM-MCS agreement are what carries over, not the individual values."))
-    return "\n".join(md)
+    return text
 
 
 # ---- Fig. 8 ----------------------------------------------------------------------------
