@@ -34,7 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="generations, the initial population counting as the first (default 100)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the optimiser's random generator (default 1)")
     parser.add_argument("--method", default="form", choices=["form", "mcs", "lhs", "is"],
-                        help="reliability method (default form; mcs/lhs sample --samples points per design)")
+                        help="reliability method (default form, about 27 model runs per design; mcs/lhs/is cost "
+                        "--samples runs per design, e.g. 2000 x 4500 designs at paper scale is several minutes)")
     parser.add_argument("--samples", type=int, default=None,
                         help="samples per design of the sampling methods (default: the library's)")
     parser.add_argument("--reliability-seed", type=int, default=0,
