@@ -31,15 +31,22 @@ done
 
 say() { printf 'setup: %s\n' "$*"; }
 
-# fail STEP LOG HINT: name the failed step, show the end of its log, say how to fix it.
+# fail STEP LOG HINT [ERROR_REGEX]: name the failed step, show its first error (the
+# lines from the first match of ERROR_REGEX) or else the end of its log, say how to fix it.
 fail() {
-  local step="$1" log="$2" hint="$3"
+  local step="$1" log="$2" hint="$3" rx="${4:-}" first=""
   {
     echo
     echo "setup: FAILED at step '$step'."
     if [[ -n "$log" && -s "$log" ]]; then
-      echo "setup: last lines of $log:"
-      grep -v "^WARNING: Location 'file://" "$log" | tail -n 25 | sed 's/^/    /'
+      [[ -n "$rx" ]] && first="$(grep -n -m1 -E "$rx" "$log" | cut -d: -f1 || true)"
+      if [[ -n "$first" ]]; then
+        echo "setup: first error in $log (line $first):"
+        sed -n "${first},$((first + 24))p" "$log" | sed 's/^/    /'
+      else
+        echo "setup: last lines of $log:"
+        grep -v "^WARNING: Location 'file://" "$log" | tail -n 25 | sed 's/^/    /'
+      fi
     fi
     echo "setup: how to fix: $hint"
     echo "setup: then run 'make setup' again; nothing of step '$step' is taken as done."
@@ -95,36 +102,46 @@ PY_HINT="install CPython $PYVER with venv support and headers (Debian/Ubuntu: 'a
 if [[ "$(uname -s)/$(uname -m)" != "Linux/x86_64" ]]; then
   fail python "" "this project needs Linux x86_64 (the ROS 2 Jazzy wheels on PyPI are manylinux x86_64 builds); this is $(uname -s)/$(uname -m)"
 fi
+REJECTED=()
 find_python() {
   local c real
   local -a cands=()
-  [[ -n "${FLEXRBO_PYTHON:-}" ]] && cands+=("$FLEXRBO_PYTHON")
-  cands+=(python$PYVER /usr/bin/python$PYVER /usr/local/bin/python$PYVER)
-  for c in "$HOME"/.pyenv/versions/$PYVER*/bin/python$PYVER; do [[ -x "$c" ]] && cands+=("$c"); done
-  cands+=(python3)
+  if [[ -n "${FLEXRBO_PYTHON:-}" ]]; then
+    cands=("$FLEXRBO_PYTHON")  # an explicit choice: no fallback
+  else
+    cands=(python$PYVER /usr/bin/python$PYVER /usr/local/bin/python$PYVER)
+    for c in "$HOME"/.pyenv/versions/$PYVER*/bin/python$PYVER; do [[ -x "$c" ]] && cands+=("$c"); done
+    cands+=(python3)
+  fi
   for c in "${cands[@]}"; do
     command -v "$c" >/dev/null 2>&1 || continue
-    # a pyenv shim may exist without the version selected: ask the interpreter itself
-    real="$("$c" -c 'import sys
-ok = sys.implementation.name == "cpython" and sys.version_info[:2] == (3, 11)
-print(sys.executable if ok else "")' 2>/dev/null)" || continue
-    if [[ -n "$real" ]]; then echo "$real"; return 0; fi
+    # ask the interpreter itself (a pyenv shim may exist without its version selected);
+    # it must be CPython 3.11 with venv/ensurepip and the C headers (Python.h)
+    real="$("$c" -c '
+import os, sys, sysconfig
+if sys.implementation.name != "cpython" or sys.version_info[:2] != (3, 11):
+    print("REJECT is not CPython 3.11 (%s %s)" % (sys.implementation.name, sys.version.split()[0]))
+    sys.exit()
+try:
+    import venv, ensurepip
+except ImportError:
+    print("REJECT has no venv/ensurepip module"); sys.exit()
+if not os.path.isfile(os.path.join(sysconfig.get_paths()["include"], "Python.h")):
+    print("REJECT has no C headers (Python.h)"); sys.exit()
+print(sys.executable)' 2>/dev/null)" || { REJECTED+=("$c: does not run"); continue; }
+    if [[ "$real" == REJECT* ]]; then REJECTED+=("$c: ${real#REJECT }"); continue; fi
+    if [[ -n "$real" ]]; then PY="$real"; return 0; fi
   done
   return 1
 }
-if ! PY="$(find_python)"; then
+if ! find_python; then
+  why=""; (( ${#REJECTED[@]} )) && why=" (rejected: $(IFS=';'; echo "${REJECTED[*]}"))"
   if [[ -n "${FLEXRBO_PYTHON:-}" ]]; then
-    fail python "" "FLEXRBO_PYTHON=$FLEXRBO_PYTHON is not a working CPython $PYVER; $PY_HINT"
+    fail python "" "FLEXRBO_PYTHON=$FLEXRBO_PYTHON is not a usable CPython $PYVER$why; $PY_HINT"
   fi
-  fail python "" "no CPython $PYVER found (looked for FLEXRBO_PYTHON, python$PYVER on PATH, /usr/bin, /usr/local/bin, ~/.pyenv/versions, python3); $PY_HINT"
+  fail python "" "no usable CPython $PYVER found (looked for python$PYVER on PATH, in /usr/bin, /usr/local/bin, ~/.pyenv/versions, and python3)$why; $PY_HINT"
 fi
 PYFULL="$("$PY" -c 'import platform; print(platform.python_version())')"
-if ! "$PY" -c 'import venv, ensurepip' >/dev/null 2>&1; then
-  fail python "" "$PY has no working venv/ensurepip module; $PY_HINT"
-fi
-if ! "$PY" -c 'import sysconfig, os, sys; sys.exit(not os.path.isfile(os.path.join(sysconfig.get_paths()["include"], "Python.h")))'; then
-  fail python "" "$PY has no C headers (Python.h), needed to build the interface type support; $PY_HINT"
-fi
 for tool in cc c++; do
   command -v "$tool" >/dev/null 2>&1 || fail python "" "no C/C++ compiler ('$tool') to build msg_defs/; install one (Debian/Ubuntu: 'apt-get install build-essential')"
 done
@@ -215,6 +232,13 @@ else
   stamp_clear build link
   LOG="$LOGS/colcon.log"
   t0=$(now)
+  # build/ caches paths and versions of the venv it was configured against: after a
+  # new .venv or changed pins, build from scratch rather than trust it
+  if [[ -e build || -e install ]] && [[ "$(cat build/.flexrbo-setup-pip 2>/dev/null)" != "$K_PIP" ]]; then
+    say "[4/5] colcon build: .venv changed since the last build: removing build/ and install/"
+    rm -rf build install
+  fi
+  mkdir -p build && printf '%s\n' "$K_PIP" > build/.flexrbo-setup-pip
   say "[4/5] colcon build --symlink-install (flexrbo_interfaces, flexrbo_ros) into build/ install/ (log: log/setup/colcon.log)"
   # The ROS-standard build, against the ROS prefix that the wheels put into .venv.
   # --base-paths as in colcon_defaults.yaml: colcon does not look inside a package's
@@ -223,7 +247,8 @@ else
       "$VENV/bin/colcon" build --symlink-install --base-paths . msg_defs \
       --event-handlers console_direct- console_cohesion+ \
       --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" > "$LOG" 2>&1; then
-    fail build "$LOG" "read the first error in log/setup/colcon.log (and log/latest_build/<package>/stderr.log): a .msg/.srv/.action or msg_defs/CMakeLists.txt error names its file and line; 'CMake Error ... /opt/python/...' means the wheel CMake fix did not run (make clean, then make setup); a missing compiler needs 'apt-get install build-essential'"
+    fail build "$LOG" "read the first error in log/setup/colcon.log (and log/latest_build/<package>/stderr.log): a .msg/.srv/.action or msg_defs/CMakeLists.txt error names its file and line; 'CMake Error ... /opt/python/...' means the wheel CMake fix did not run (make clean, then make setup); a missing compiler needs 'apt-get install build-essential'" \
+      '^CMake Error|error:|Error processing|^Traceback|^Failed '
   fi
   if ! build_outputs_ok; then
     fail build "$LOG" "colcon reported success but install/ lacks flexrbo_interfaces or flexrbo_ros; check the package list in log/setup/colcon.log ('colcon list' in the repo root must show both)"
