@@ -9,7 +9,7 @@ from glob import glob
 import os
 import re
 
-from setuptools import find_packages, setup
+from setuptools import find_namespace_packages, setup
 
 package_name = "flexrbo_ros"
 here = os.path.dirname(os.path.abspath(__file__))
@@ -28,7 +28,10 @@ def _files(pattern: str) -> list[str]:
 setup(
     name=package_name,
     version=_version(),
-    packages=find_packages(include=[package_name, package_name + ".*"]),
+    # namespace discovery: a subpackage without __init__.py (e.g. flexrbo_ros/model) is
+    # still installed by a plain (non-editable) `colcon build`
+    packages=find_namespace_packages(include=[package_name, package_name + ".*"],
+                                     exclude=["*.__pycache__"]),
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

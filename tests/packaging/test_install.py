@@ -123,3 +123,25 @@ def test_colcon_finds_both_packages():
                        env=_plain_env(), cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["flexrbo_interfaces", "flexrbo_ros"]
+
+
+def test_distribution_holds_every_module(tmp_path):
+    """A plain (non-editable) build, as `colcon build` in a ROS workspace makes it,
+    installs every module of flexrbo_ros, also of subpackages without __init__.py."""
+    import zipfile
+
+    src = tmp_path / "src"
+    src.mkdir()
+    for name in ("setup.py", "setup.cfg", "package.xml"):
+        shutil.copy(ROOT / name, src / name)
+    shutil.copytree(ROOT / "resource", src / "resource")
+    shutil.copytree(ROOT / "flexrbo_ros", src / "flexrbo_ros",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
+                        "--use-pep517", "-q", "-w", str(tmp_path / "dist"), str(src)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    (wheel,) = (tmp_path / "dist").glob("flexrbo_ros-*.whl")
+    in_wheel = {n for n in zipfile.ZipFile(wheel).namelist() if n.endswith(".py")}
+    in_source = {p.relative_to(src).as_posix() for p in (src / "flexrbo_ros").rglob("*.py")}
+    assert in_source - in_wheel == set()
