@@ -32,7 +32,12 @@ def _flexrbo() -> str:
     found = shutil.which("flexrbo")
     if found:
         return found
-    pytest.fail(f"no 'flexrbo' console script next to {sys.executable} or on PATH: run `make setup`")
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        exe = Path(prefix) / "lib" / "flexrbo_ros" / "flexrbo"  # colcon-built (ros2 run)
+        if exe.is_file():
+            return str(exe)
+    pytest.fail(f"no 'flexrbo' console script next to {sys.executable}, on PATH or in a "
+                "sourced ROS workspace: run `make setup`")
 
 
 def _plain_env(**extra: str) -> dict[str, str]:
