@@ -24,7 +24,7 @@ from flexrbo_ros.model.uncertainty import standard_normal_samples
 
 DESIGN = np.array([[2e-5, 0.0025, 0.029]])
 RTOL, ATOL = 1e-6, 1e-9  # delta ~ 1e-3 m: atol is 1e-6 of it
-LOOP_SAMPLES = 2  # solve_ivp (Radau) needs tens of seconds per sample: the stiff FE modes
+LOOP_SAMPLES = 1  # solve_ivp (Radau) needs tens of seconds per sample: the stiff FE modes
 
 
 def best_of(f, repeat=3):
