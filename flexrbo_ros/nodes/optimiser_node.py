@@ -13,16 +13,17 @@ reliability servers it discovers.
   on this machine or others in the domain), the answers are gathered in design order.
   A call that fails, times out or whose server vanishes is sent again to another server;
   a straggler gets a backup call on an idle server (see :mod:`.work_split`). The number
-  of chunks is fixed for a run (``chunks``, default: the servers found when it starts),
-  so losing a server changes which server answers a chunk, never the chunk itself.
+  of chunks is fixed for a run (``chunks``, default: the servers found when it starts).
 - Headless: with the ``problem`` parameter set, the node runs that problem once with
   its parameters, writes the results, prints a summary and exits 0 (1 on failure).
 
 The requests carry every evaluation setting explicitly (method, samples, seeds, n_s,
 fidelity, uncertainty), so the servers' own defaults never change a result, and ask only
 for the quantities the problem needs, skipping the reliability of designs that violate
-h1/h2 exactly where the in-process evaluator does. With one chunk per generation a run
-equals the in-process run with the same seed.
+h1/h2 exactly where the in-process evaluator does. The library's answer for a design does
+not depend on the other designs of its batch (common random numbers, a per-sample peak
+search), so however a generation is split, and whichever server answers, a run equals
+the in-process run with the same seed (the tests check it bit for bit).
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ from .rosutil import (EVALUATE_DESIGNS_TYPE, NAMESPACE, declare, fill, model_par
 from .work_split import Assignment, BatchFailed, Gather
 
 NODE_NAME = "optimiser"
+#: [s] between graph checks (servers gone or back), timeouts and straggler checks of a batch
+GRAPH_CHECK = 0.2
 
 
 class Cancelled(RuntimeError):
@@ -78,10 +81,12 @@ class BatchReport:
 class ServerPool:
     """The EvaluateDesigns servers of the graph, and the gathering of one batch."""
 
-    def __init__(self, node: Node, settings: PoolSettings, service_type: str = EVALUATE_DESIGNS_TYPE):
+    def __init__(self, node: Node, settings: PoolSettings, service_type: str = EVALUATE_DESIGNS_TYPE,
+                 include: Callable[[str], bool] | None = None):
         self.node = node
         self.settings = settings
         self.service_type = service_type
+        self.include = include  #: optional filter of the service names (e.g. one server only)
         self.group = ReentrantCallbackGroup()
         self._clients: dict[str, Any] = {}
         self._lock = threading.Lock()
@@ -91,7 +96,8 @@ class ServerPool:
 
     # -- discovery ------------------------------------------------------------------------
     def names_in_graph(self) -> list[str]:
-        return sorted(name for name, types in self.node.get_service_names_and_types() if self.service_type in types)
+        return sorted(name for name, types in self.node.get_service_names_and_types()
+                      if self.service_type in types and (self.include is None or self.include(name)))
 
     def client(self, name: str):
         with self._lock:
@@ -105,10 +111,22 @@ class ServerPool:
         """Servers in the graph whose client has matched them (requests get through)."""
         return [n for n in self.names_in_graph() if self.client(n).service_is_ready()]
 
-    def wait_for_servers(self, timeout: float, cancel: Callable[[], bool] | None = None) -> list[str]:
+    def wait_for_servers(self, timeout: float, cancel: Callable[[], bool] | None = None,
+                         settle: float = 0.0) -> list[str]:
+        """The ready servers, once there is at least one. With ``settle`` > 0, also wait
+        up to that long for every server in the graph to become ready (a client matches
+        its server a moment after the server shows up), so that a run starting right
+        after the servers does not see only some of them."""
         deadline = time.monotonic() + timeout
         while True:
             found = self.ready()
+            if found and settle > 0:
+                t_settle = time.monotonic() + settle
+                while time.monotonic() < t_settle:
+                    time.sleep(0.1)
+                    in_graph, found = self.names_in_graph(), self.ready()
+                    if len(found) >= len(in_graph):
+                        break
             if found:
                 return found
             if cancel is not None and cancel():
@@ -143,6 +161,7 @@ class ServerPool:
         for a in g.start(t0, avoid=self.slow):
             send(a)
         waiting_since = None
+        next_check = t0 + GRAPH_CHECK
         while not g.complete:
             if g.failed:
                 break
@@ -172,7 +191,10 @@ class ServerPool:
                 else:
                     g.on_result(token, [to_dict(o) for o in res.objectives], now)
                 continue
-            # no answer this round: servers gone or back, timeouts, stragglers
+            if now < next_check:
+                continue
+            next_check = now + GRAPH_CHECK
+            # servers gone or back, timeouts, stragglers
             present = set(self.names_in_graph())
             for server in list(g.alive):
                 if server not in present:
@@ -328,8 +350,18 @@ class OptimiserNode(Node):
                                     goal_callback=self._on_goal, cancel_callback=self._on_cancel,
                                     # reentrant: the cancel service must run while a goal executes
                                     callback_group=ReentrantCallbackGroup())
+        self._known: list[str] = []
+        self.create_timer(1.0, self._watch_servers, callback_group=ReentrantCallbackGroup())
         self.get_logger().info(f"action server {self.get_fully_qualified_name()}/optimise ready; evaluating on "
                                f"{self.service_type} servers")
+
+    def _watch_servers(self) -> None:
+        """Log the reliability servers as they come and go (and match their clients early)."""
+        ready = self.pool.ready()
+        if ready != self._known:
+            self._known = ready
+            names = [r.rsplit('/', 1)[0] for r in ready]
+            self.get_logger().info(f"reliability servers ({len(ready)}): {', '.join(names) or 'none'}")
 
     def _pool_settings(self) -> PoolSettings:
         p = lambda n: self.get_parameter(n).value  # noqa: E731
@@ -358,7 +390,7 @@ class OptimiserNode(Node):
         self.pool.settings = self._pool_settings()
         chunks = int(self.get_parameter("chunks").value)
         if chunks == 0:
-            chunks = len(self.pool.wait_for_servers(self.pool.settings.discovery_timeout, cancel))
+            chunks = len(self.pool.wait_for_servers(self.pool.settings.discovery_timeout, cancel, settle=3.0))
         os.makedirs(job.output_dir, exist_ok=True)
         ckpt = checkpoint_path(job.output_dir)
         log = self.get_logger().info

@@ -37,6 +37,7 @@ from typing import Any, Callable
 
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from flexrbo_interfaces.msg import Objectives
@@ -47,6 +48,8 @@ from . import conversions as cv
 from .rosutil import NAMESPACE, declare, fill, model_parameters, set_result, spin_node, string_array
 
 NODE_NAME = "reliability"
+#: depth of the services' request (and response) queues
+SERVICE_QUEUE = 1000
 _DEFAULTS = cv.ServiceDefaults()
 
 
@@ -88,9 +91,13 @@ class ReliabilityNode(Node):
         self.served = 0
         self.refused = 0
         group = ReentrantCallbackGroup()
+        # a deep request queue: the default (keep last 10) drops requests of a burst
+        # (many clients at once, or one client sending many) before they are taken
+        qos = QoSProfile(depth=SERVICE_QUEUE, reliability=ReliabilityPolicy.RELIABLE)
         self.create_service(EvaluateReliability, "~/evaluate_reliability", self._on_evaluate_reliability,
+                            qos_profile=qos, callback_group=group)
+        self.create_service(EvaluateDesigns, "~/evaluate_designs", self._on_evaluate_designs, qos_profile=qos,
                             callback_group=group)
-        self.create_service(EvaluateDesigns, "~/evaluate_designs", self._on_evaluate_designs, callback_group=group)
         self.get_logger().info(f"serving {self.get_fully_qualified_name()}/evaluate_reliability and "
                                f".../evaluate_designs (defaults: {self.defaults.method}, {self.defaults.fidelity}, "
                                f"{self.defaults.uncertainty}; {self.max_concurrent} at a time)")

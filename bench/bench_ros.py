@@ -1,0 +1,144 @@
+"""Node-suite overhead (issue 6), measured in one run over real DDS (localhost, private domain).
+
+Populations: the offspring of 45 designs of real II-d generations (recorded from an
+in-process run, spread over its course: early ones are random, late ones crowd the front
+and need a FORM analysis for nearly every design).
+
+1. Per-generation evaluation (II-d: actuator power and FORM reliability, the infeasible
+   designs' reliability skipped, exactly what the optimiser node asks) in-process
+   (:class:`InProcessEvaluator`) against the same through the EvaluateDesigns service of
+   one reliability worker (the optimiser node's :class:`RemoteEvaluator`).
+   Target: under 1.3x.
+2. The same populations split between 2 workers against 1 worker. Target: >= 1.6x.
+
+The three variants run in turn on each population (two workers stay up; the one-worker
+variant addresses only the first), so that a change of load on this shared machine hits
+them alike; medians are compared. The service answers are checked against the in-process
+ones (bitwise equal, whatever the split).
+
+Usage: ``.venv/bin/python bench/bench_ros.py [--populations N] [--repeat R]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import threading
+import time
+
+import numpy as np
+
+POPULATION = 45
+
+
+def recorded_populations(n: int, generations: int = 40) -> list[np.ndarray]:
+    """``n`` populations of an in-process II-d run (45 designs each), evenly spread."""
+    from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
+    from flexrbo_ros.optimisation.evaluation import InProcessEvaluator
+    from flexrbo_ros.optimisation.problems import problem_spec
+
+    spec = problem_spec("II-d")
+    ev = InProcessEvaluator(spec)
+    seen: list[np.ndarray] = []
+
+    def record(X):
+        seen.append(np.array(X))
+        return ev(X)
+
+    optimise(spec, evaluator=record, settings=OptimiserSettings(population=POPULATION, generations=generations))
+    full = [X for X in seen if len(X) == POPULATION]
+    idx = np.linspace(0, len(full) - 1, n).round().astype(int)
+    return [full[i] for i in idx]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--populations", type=int, default=8)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+
+    from flexrbo_ros.cli.up import Suite, free_domain_id
+    from flexrbo_ros.optimisation.evaluation import EvaluationSettings, InProcessEvaluator
+    from flexrbo_ros.optimisation.problems import problem_spec
+
+    domain = free_domain_id()
+    os.environ.update({"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    for var in ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY"):
+        os.environ.pop(var, None)
+
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.node import Node
+
+    from flexrbo_ros.nodes.optimiser_node import PoolSettings, RemoteEvaluator, ServerPool
+
+    spec = problem_spec("II-d")
+    pops = recorded_populations(args.populations)
+    local = InProcessEvaluator(spec)
+
+    suite = Suite(2, simulator=False, optimiser=False)
+    suite.start()
+    rclpy.init()
+    node = Node("bench_ros", namespace="/flexrbo")
+    ex = MultiThreadedExecutor(num_threads=4)
+    ex.add_node(node)
+    threading.Thread(target=ex.spin, daemon=True).start()
+    try:
+        pool1 = ServerPool(node, PoolSettings(), include=lambda name: "/reliability_1/" in name)
+        pool2 = ServerPool(node, PoolSettings())
+        deadline = time.monotonic() + 30
+        while len(pool2.ready()) < 2 or len(pool1.ready()) < 1:
+            if time.monotonic() > deadline:
+                raise RuntimeError("the two workers were not discovered within 30 s")
+            time.sleep(0.1)
+        variants = {
+            "local": local,
+            "one": RemoteEvaluator(pool1, spec, EvaluationSettings(), n_chunks=1),
+            "two": RemoteEvaluator(pool2, spec, EvaluationSettings(), n_chunks=2),
+        }
+        for f in variants.values():  # warm-up: imports and caches in every process
+            f(pops[0])
+        times = {k: [] for k in variants}
+        equal = True
+        for X in pops:
+            per = {k: [] for k in variants}
+            answers = {}
+            for _ in range(args.repeat):
+                for k, f in variants.items():
+                    t = time.perf_counter()
+                    answers[k] = f(X)
+                    per[k].append(time.perf_counter() - t)
+            for k in variants:
+                times[k].append(statistics.median(per[k]))
+            for k in ("one", "two"):
+                for q in ("actuator_power", "reliability", "reliability_evaluations", "reliability_skipped"):
+                    equal &= bool(np.array_equal(answers["local"][q], answers[k][q]))
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown()
+        suite.stop()
+
+    med = {k: statistics.median(v) for k, v in times.items()}
+    overhead = med["one"] / med["local"]
+    speedup = med["one"] / med["two"]
+    print(f"bench_ros: II-d, {len(pops)} recorded populations of {POPULATION} designs, median of {args.repeat} "
+          f"runs each, ROS domain {domain} (localhost), {os.cpu_count()} cores")
+    print(f"  in-process evaluator        {med['local'] * 1e3:8.1f} ms per generation")
+    print(f"  EvaluateDesigns, 1 worker   {med['one'] * 1e3:8.1f} ms per generation   "
+          f"overhead {overhead:.3f}x (target < 1.3x)")
+    print(f"  EvaluateDesigns, 2 workers  {med['two'] * 1e3:8.1f} ms per generation   "
+          f"speed-up {speedup:.2f}x over 1 worker (target >= 1.6x)")
+    print("  per population [ms] (local / 1 worker / 2 workers): "
+          + ", ".join(f"{a * 1e3:.0f}/{b * 1e3:.0f}/{c * 1e3:.0f}"
+                      for a, b, c in zip(times["local"], times["one"], times["two"])))
+    print(f"  service answers equal to in-process (1 and 2 workers): {equal}")
+    ok = overhead < 1.3 and speedup >= 1.6 and equal
+    print(f"  targets {'met' if ok else 'NOT met'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
