@@ -13,7 +13,8 @@ and need a FORM analysis for nearly every design).
 
 The three variants run in turn on each population (two workers stay up; the one-worker
 variant addresses only the first), so that a change of load on this shared machine hits
-them alike; medians are compared. The service answers are checked against the in-process
+them alike; per population the fastest of the repeats counts (the least disturbed by
+other load), and the medians over the populations are compared. The service answers are checked against the in-process
 ones (bitwise equal, whatever the split).
 
 Usage: ``.venv/bin/python bench/bench_ros.py [--populations N] [--repeat R]``
@@ -56,7 +57,7 @@ def recorded_populations(n: int, generations: int = 40) -> list[np.ndarray]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--populations", type=int, default=8)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
 
     from flexrbo_ros.cli.up import Suite, free_domain_id
@@ -110,8 +111,8 @@ def main() -> int:
                     t = time.perf_counter()
                     answers[k] = f(X)
                     per[k].append(time.perf_counter() - t)
-            for k in variants:
-                times[k].append(statistics.median(per[k]))
+            for k in variants:  # the fastest of the repeats: least disturbed by other load
+                times[k].append(min(per[k]))
             for k in ("one", "two"):
                 for q in ("actuator_power", "reliability", "reliability_evaluations", "reliability_skipped"):
                     equal &= bool(np.array_equal(answers["local"][q], answers[k][q]))
@@ -124,7 +125,7 @@ def main() -> int:
     med = {k: statistics.median(v) for k, v in times.items()}
     overhead = med["one"] / med["local"]
     speedup = med["one"] / med["two"]
-    print(f"bench_ros: II-d, {len(pops)} recorded populations of {POPULATION} designs, median of {args.repeat} "
+    print(f"bench_ros: II-d, {len(pops)} recorded populations of {POPULATION} designs, best of {args.repeat} "
           f"runs each, ROS domain {domain} (localhost), {os.cpu_count()} cores")
     print(f"  in-process evaluator        {med['local'] * 1e3:8.1f} ms per generation")
     print(f"  EvaluateDesigns, 1 worker   {med['one'] * 1e3:8.1f} ms per generation   "

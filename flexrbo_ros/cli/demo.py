@@ -82,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
     suite = Suite(args.workers, env=env, echo=echo)
     try:
         suite.start()
+        if not suite.wait_for_discovery(30.0):
+            print("flexrbo demo: warning: the optimiser has not found every worker yet", file=sys.stderr)
         print(f"flexrbo demo: {', '.join(n.name for n in suite.nodes)} serving after "
               f"{time.monotonic() - t_start:.1f} s", flush=True)
         with Session("flexrbo_demo") as s:

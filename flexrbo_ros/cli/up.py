@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import queue
 import re
 import signal
 import socket
@@ -158,6 +157,29 @@ class Suite:
                     self.stop()
                     raise RuntimeError(f"{n.name} did not start serving within {timeout:g} s")
 
+    def wait_for_line(self, name: str, pattern: str, timeout: float) -> bool:
+        """Wait until node ``name`` printed a line matching ``pattern`` (regex)."""
+        rx = re.compile(pattern)
+        n = self.node(name)
+        deadline = time.monotonic() + timeout
+        seen = 0
+        while time.monotonic() < deadline:
+            lines = list(n.lines)
+            if any(rx.search(line) for line in lines[seen:]):
+                return True
+            seen = max(0, len(lines) - 1)
+            if n.exited.is_set():
+                return False
+            time.sleep(0.05)
+        return False
+
+    def wait_for_discovery(self, timeout: float = 15.0) -> bool:
+        """Wait until the optimiser has found every reliability worker of the suite."""
+        workers = sum(1 for n in self.nodes if n.name.startswith("reliability_"))
+        if not workers or not any(n.name == "optimiser" for n in self.nodes):
+            return True
+        return self.wait_for_line("optimiser", rf"reliability servers \({workers}\)", timeout)
+
     def alive(self) -> list[str]:
         return [n.name for n in self.nodes if n.proc is not None and n.proc.poll() is None]
 
@@ -276,6 +298,7 @@ def run(args: argparse.Namespace) -> int:
         except RuntimeError as exc:
             print(f"flexrbo: error: {exc}", file=sys.stderr)
             return 1
+        suite.wait_for_discovery()
         domain = suite.env.get("ROS_DOMAIN_ID", "0")
         echo(f"flexrbo up: {', '.join(n.name for n in suite.nodes)} serving in /flexrbo, ROS domain {domain}, "
              f"discovery {suite.env.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}; Ctrl-C stops them")

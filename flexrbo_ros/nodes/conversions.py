@@ -291,8 +291,10 @@ def reliability_fields(result: Any, method: str, elapsed_s: float) -> dict[str, 
 
 
 def refusal_reliability_fields(message: str, method: str = "") -> dict[str, Any]:
-    """EvaluateReliability.Response fields of a refused or failed request."""
+    """EvaluateReliability.Response fields of a refused or failed request (``method`` is
+    echoed only if it is a known one)."""
     nan = float("nan")
+    method = method if method in METHODS else ""
     return {"success": False, "message": message, "reliability": nan, "beta": nan,
             "failure_probability": nan, "model_evaluations": 0, "converged": False,
             "design_point_standard": [], "design_point_physical": [], "design_point_names": [],

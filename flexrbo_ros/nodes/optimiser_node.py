@@ -47,8 +47,7 @@ from flexrbo_interfaces.msg import Design, Objectives
 from flexrbo_interfaces.srv import EvaluateDesigns
 
 from . import conversions as cv
-from .rosutil import (EVALUATE_DESIGNS_TYPE, NAMESPACE, declare, fill, model_parameters, set_result, spin_node,
-                      string_array, to_dict)
+from .rosutil import EVALUATE_DESIGNS_TYPE, NAMESPACE, declare, fill, model_parameters, spin_node, string_array, to_dict
 from .work_split import Assignment, BatchFailed, Gather
 
 NODE_NAME = "optimiser"
@@ -342,7 +341,6 @@ class OptimiserNode(Node):
         declare(self, "model_overrides", [], "model parameter overrides group.name=value (as --set)",
                 read_only=True)
         self.params = model_parameters(model_file, string_array(self, "model_overrides"))
-        self.add_on_set_parameters_callback(lambda ps: set_result(True))
 
         self.pool = ServerPool(self, self._pool_settings(), self.service_type)
         self._busy = threading.Lock()

@@ -21,7 +21,7 @@ import math
 import os
 import signal
 import sys
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import rclpy
@@ -86,10 +86,6 @@ def string_array(node: Node, name: str) -> list[str]:
 
 def set_result(ok: bool, reason: str = "") -> SetParametersResult:
     return SetParametersResult(successful=ok, reason=reason)
-
-
-def changed_values(params: Iterable[Parameter]) -> dict[str, Any]:
-    return {p.name: p.value for p in params}
 
 
 # ----------------------------------------------------------------------------- messages

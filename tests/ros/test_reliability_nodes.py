@@ -8,7 +8,6 @@ import math
 import time
 
 import numpy as np
-import pytest
 
 from _nodeutil import RosClient, cli_argv, design_msg, nodes  # noqa: F401  (nodes is a fixture)
 
@@ -18,10 +17,6 @@ from flexrbo_ros.reliability.limit_state import design_reliability
 
 DESIGNS = np.array([[2e-5, 0.002, 0.028], [3e-5, 0.0025, 0.027], [1e-5, 0.0028, 0.03]])
 SERVER = "/flexrbo/reliability_1"
-
-
-def _same(a, b):
-    return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
 
 
 def test_service_answers_equal_in_process_answers(ros_env, nodes):

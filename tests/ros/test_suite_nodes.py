@@ -1,0 +1,58 @@
+"""``flexrbo up`` starts the suite and SIGINT stops every process it started; ``flexrbo
+demo`` runs end to end (here on a tiny problem) and stops everything too."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+from _nodeutil import cli_argv, nodes  # noqa: F401  (nodes is a fixture)
+
+
+def suite_processes(domain: str) -> list[int]:
+    """Pids of node processes running in ROS domain ``domain`` (ours alone: it is private)."""
+    out = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                cmd = f.read().decode(errors="replace")
+            if "flexrbo_ros.nodes." not in cmd:
+                continue
+            with open(f"/proc/{pid}/environ", "rb") as f:
+                env = f.read().split(b"\0")
+        except OSError:
+            continue
+        if f"ROS_DOMAIN_ID={domain}".encode() in env:
+            out.append(int(pid))
+    return out
+
+
+def test_up_starts_the_suite_and_sigint_stops_it(ros_env, nodes):
+    up = nodes.run(cli_argv("up", "--workers", "2"), env=ros_env, name="up")
+    up.wait_for_line(r"flexrbo up: simulator, reliability_1, reliability_2, optimiser serving", timeout=90)
+    assert len(suite_processes(ros_env["ROS_DOMAIN_ID"])) == 4
+    echo = nodes.run(cli_argv("echo", "joint_states", "--count", "1", "--json"), env=ros_env, name="echo")
+    assert echo.wait(timeout=60) == 0, echo.output
+    assert json.loads(echo.lines[-1])["name"] == ["hub_joint"]
+    call = nodes.run(cli_argv("call", "designs", "--design", "2e-5", "0.002", "0.028", "--server", "reliability_2"),
+                     env=ros_env, name="call")
+    assert call.wait(timeout=60) == 0, call.output
+    os.killpg(up.proc.pid, signal.SIGINT)
+    assert up.wait(timeout=30) == 0, up.output
+    assert "stopped simulator (0), reliability_1 (0), reliability_2 (0), optimiser (0)" in up.output
+    assert suite_processes(ros_env["ROS_DOMAIN_ID"]) == []
+
+
+def test_demo_runs_end_to_end_and_stops_everything(ros_env, nodes, tmp_path):
+    out = tmp_path / "demo"
+    demo = nodes.run(cli_argv("demo", "--population", "8", "--generations", "3", "--out", str(out),
+                              "--domain-id", ros_env["ROS_DOMAIN_ID"]), env=ros_env, name="demo")
+    assert demo.wait(timeout=180) == 0, demo.output
+    text = demo.output
+    assert "reliability_1" in text and "reliability_2" in text and "Pareto front" in text
+    assert "stopped: simulator (0), reliability_1 (0), reliability_2 (0), optimiser (0)" in text
+    for name in ("result.json", "solutions.csv", "front.png", "hypervolume.png"):
+        assert (out / name).exists(), name
+    assert json.loads((out / "result.json").read_text())["evaluations"] == 24
+    assert suite_processes(ros_env["ROS_DOMAIN_ID"]) == []
