@@ -39,6 +39,8 @@ from flexrbo_ros.cli.common import CLIError, add_design_argument, print_json, pr
 NAMESPACE = "/flexrbo"
 REFUSED = 1
 NO_ANSWER = 3
+#: [s] longest wait for a server to show up in the graph (discovery takes about a second)
+DISCOVERY_WAIT = 15.0
 
 
 def _common(p: argparse.ArgumentParser, timeout: float) -> None:
@@ -113,7 +115,7 @@ def _find_server(session, wanted: str, timeout: float) -> str:
     """The EvaluateDesigns server's node path (``/flexrbo/reliability_1``)."""
     from flexrbo_ros.nodes.rosutil import EVALUATE_DESIGNS_TYPE
 
-    deadline = time.monotonic() + max(timeout, 0.1)
+    deadline = time.monotonic() + min(max(timeout, 0.1), DISCOVERY_WAIT)
     while True:
         found = sorted(n for n, t in session.node.get_service_names_and_types() if EVALUATE_DESIGNS_TYPE in t)
         nodes = [n.rsplit("/", 1)[0] for n in found]

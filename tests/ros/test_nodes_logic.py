@@ -194,3 +194,34 @@ def test_quantities_roundtrip_of_objectives_fields():
     assert all(math.isnan(v) for v in q["reliability"])
     rec = cv.objectives_record(fields[0])
     assert rec == obj.records()[0]
+
+
+# ----------------------------------------------------------------------------- optimise goals
+def test_optimise_goals_take_the_in_process_defaults_and_refuse_with_a_reason():
+    job = cv.optimise_job("II-d", output_root="/tmp/r")
+    assert (job.settings.population, job.settings.generations, job.settings.seed) == (45, 100, 1)
+    assert job.settings.crossover_prob == 0.8 and job.evaluation.method == "form" and job.evaluation.seed == 0
+    assert job.output_dir == "/tmp/r/II-d" and job.plots and not job.resume
+    job = cv.optimise_job("i-b", 0.33, 10, 3, 7, "lhs", "", "", False, 500, 4, "field", 0.9, True)
+    assert job.spec.name == "I-b" and job.spec.min_reliability == 0.33 and job.output_dir.endswith("I-b_R0.33")
+    assert (job.evaluation.samples, job.evaluation.seed, job.evaluation.uncertainty) == (500, 4, "field")
+    assert not job.plots and job.settings.crossover_prob == 0.9
+    for kw, reason in [({"problem": ""}, "no problem"), ({"problem": "IV-a"}, "unknown problem"),
+                       ({"problem": "II-d", "min_reliability": 0.5}, "no bound"),
+                       ({"problem": "I-a", "min_reliability": float("nan")}, "finite"),
+                       ({"problem": "I-a", "population": 3}, "population"),
+                       ({"problem": "I-a", "samples": 100}, "sampling methods"),
+                       ({"problem": "I-a", "method": "sorm"}, "unknown method"),
+                       ({"problem": "I-a", "seed": -3}, "seed")]:
+        with pytest.raises(cv.RequestError, match=reason):
+            cv.optimise_job(**kw)
+
+
+def test_solution_fields_of_the_result_json():
+    sol = {"design": DESIGN, "mass": 0.65, "actuator_power": 1.2, "sigma_omega1": 16.0, "reliability": 0.4,
+           "static_tip_deflection": 0.0013, "omega1": 455.0, "constraints": {"h1": -7e-4, "h2": -385.0},
+           "feasible": True}
+    f = cv.solution_fields(sol)
+    assert f["design"] == {"hub_inertia": 2e-5, "thickness": 0.002, "width": 0.028}
+    assert f["reliability"] == 0.4 and f["h2"] == -385.0 and f["feasible"] and f["within_bounds"]
+    assert math.isnan(f["omega2"]) and math.isnan(f["beta"])
