@@ -28,7 +28,7 @@ def _runs(samples):
             cur = []
         cur.append(s)
     runs.append(cur)
-    return [r for r in runs if r[0][0] == 0.0 and abs(r[-1][0] - 0.3) < 1e-9]
+    return [r for r in runs if r and r[0][0] == 0.0 and abs(r[-1][0] - 0.3) < 1e-9]
 
 
 def _check_run(run, u=None):
