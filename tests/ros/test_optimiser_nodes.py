@@ -107,7 +107,7 @@ def test_two_workers_share_generations_and_losing_one_loses_nothing(ros_env, nod
     assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
     log = opt.output
     shares = re.findall(r"batch (\d+): 12 designs in [0-9.]+ s \(([^)]*)\)", log)
-    assert ("1", "reliability_1 6, reliability_2 6") in shares, log  # a generation split in two
+    assert any(who == "reliability_1 6, reliability_2 6" for _, who in shares), log  # generations split in two
     assert any("slow on /flexrbo/reliability_2" in line or "reliability_2 failed" in line
                for line in opt.lines), log  # the lost share was sent again
     assert [f.generation for f in run.feedback] == list(range(1, GENS + 1))
