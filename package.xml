@@ -19,6 +19,11 @@
   <depend>std_srvs</depend>
   <depend>visualization_msgs</depend>
   <depend>action_msgs</depend>
+  <depend>rcl_interfaces</depend>
+  <!-- launch/flexrbo.launch.py -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <!-- the interface package of this repository: msg_defs/ -->
   <depend>flexrbo_interfaces</depend>
 
