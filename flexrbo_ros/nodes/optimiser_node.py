@@ -471,6 +471,11 @@ class OptimiserNode(Node):
         except (cv.RequestError, BatchFailed, ValueError) as exc:
             print(f"optimiser_node: error: {exc}", file=sys.stderr, flush=True)
             return 1
+        finally:
+            # stop spinning before the node and the context go away: a spin thread still
+            # inside rcl at interpreter exit aborts the process ("terminate called ...")
+            executor.shutdown(timeout_sec=5.0)
+            spinner.join(timeout=5.0)
         print(summary(res), flush=True)
         print("wrote " + ", ".join(files), flush=True)
         return 0
@@ -484,15 +489,26 @@ def summary(res) -> str:
 
 
 def main(args: list[str] | None = None) -> int:
+    headless_run = [False]
+
     def after(node: OptimiserNode, executor) -> int:
         if node.get_parameter("problem").value:
+            headless_run[0] = True
             return node.headless(executor)
         from .rosutil import spin_until_stopped
 
         spin_until_stopped(executor)
         return 0
 
-    return spin_node(OptimiserNode, threads=6, args=args, after=after)
+    code = spin_node(OptimiserNode, threads=6, args=args, after=after)
+    if headless_run[0]:
+        # the results are on disk (written atomically) and the node is shut down: leave
+        # without the interpreter's teardown, where DDS threads of the middleware have
+        # been seen to abort a finished run (exit status -6 instead of 0)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 if __name__ == "__main__":
