@@ -17,6 +17,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from _timing import best_of  # bench/ is on sys.path when run as a script
 from flexrbo_ros.model import manoeuvre as mv
 from flexrbo_ros.model.dynamics import build_system, tip_vibration
 from flexrbo_ros.model.parameters import ManipulatorParameters
@@ -25,15 +26,6 @@ from flexrbo_ros.model.uncertainty import standard_normal_samples
 DESIGN = np.array([[2e-5, 0.0025, 0.029]])
 RTOL, ATOL = 1e-6, 1e-9  # delta ~ 1e-3 m: atol is 1e-6 of it
 LOOP_SAMPLES = 1  # solve_ivp (Radau) needs tens of seconds per sample: the stiff FE modes
-
-
-def best_of(f, repeat=3):
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = f()
-        best = min(best, time.perf_counter() - t)
-    return best, out
 
 
 def solve_ivp_loop(params, u, nonlinear):

@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from _timing import best_of  # bench/ is on sys.path when run as a script
 from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, ManipulatorParameters
 from flexrbo_ros.reliability import ManipulatorLimitState, design_reliability
@@ -27,15 +28,6 @@ from flexrbo_ros.reliability.sampling import _lhs_normal
 
 DESIGN = np.array([2e-5, 0.002, 0.029])  # R about 0.14: a design point well inside the domain
 POPULATION = 45
-
-
-def best_of(f, repeat):
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = f()
-        best = min(best, time.perf_counter() - t)
-    return best, out
 
 
 def line(name, value, target, good, extra=""):

@@ -15,21 +15,12 @@ import io
 import os
 import time
 
+from flexrbo_ros.paper_tables import TABLE2
+
 from .common import CLIError, add_model_arguments, model_parameters, print_json, write_atomic
 
 #: Table 2 of the paper: x_d = [I_m1, h, b], R_f (MCS), R_f (FORM), n_f (MCS), n_f (FORM)
-PAPER_TABLE2 = (
-    ((2e-5, 0.0025, 0.0290), 0.7113, 0.7268, 15000, 73),
-    ((2e-5, 0.0020, 0.0290), 0.3121, 0.3212, 15000, 74),
-    ((2e-5, 0.0010, 0.0290), 0.0181, 0.0178, 15000, 57),
-    ((5e-5, 0.0025, 0.0290), 0.6913, 0.6870, 15000, 55),
-    ((5e-5, 0.0020, 0.0290), 0.3120, 0.3212, 15000, 75),
-    ((5e-5, 0.0010, 0.0290), 0.0219, 0.0178, 15000, 58),
-    ((5e-5, 0.0025, 0.0250), 0.0928, 0.0934, 15000, 127),
-    ((5e-5, 0.0010, 0.0250), 0.0008, 0.0000, 15000, 72),
-    ((5e-6, 0.0025, 0.0270), 0.2965, 0.2978, 15000, 95),
-    ((5e-6, 0.0010, 0.0270), 0.0010, 0.0000, 15000, 79),
-)
+PAPER_TABLE2 = TABLE2
 
 COLUMNS = (
     "I_m1", "h", "b", "R_mcs", "R_mcs_ci95_low", "R_mcs_ci95_high", "R_form", "beta_form",

@@ -3,17 +3,14 @@ and reproduces the trends of the paper's Table 2."""
 
 import numpy as np
 
+from flexrbo_ros.paper_tables import TABLE2_DESIGNS
+
 from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import ManipulatorParameters
 from flexrbo_ros.model.uncertainty import standard_normal_samples
 
 P = ManipulatorParameters()
-TABLE2 = np.array([
-    [2e-5, 0.0025, 0.0290], [2e-5, 0.0020, 0.0290], [2e-5, 0.0010, 0.0290],
-    [5e-5, 0.0025, 0.0290], [5e-5, 0.0020, 0.0290], [5e-5, 0.0010, 0.0290],
-    [5e-5, 0.0025, 0.0250], [5e-5, 0.0010, 0.0250],
-    [5e-6, 0.0025, 0.0270], [5e-6, 0.0010, 0.0270],
-])
+TABLE2 = TABLE2_DESIGNS
 
 
 def test_table2_reliabilities_span_the_papers_range_and_rise_with_h_and_b():

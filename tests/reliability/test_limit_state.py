@@ -8,6 +8,8 @@ Latin hypercube MCS with the paper's 15,000 samples (the issue's acceptance test
 from __future__ import annotations
 
 import numpy as np
+
+from flexrbo_ros.paper_tables import TABLE2_DESIGNS
 import pytest
 
 from flexrbo_ros.model.dynamics import tip_vibration
@@ -17,12 +19,7 @@ from flexrbo_ros.reliability import ManipulatorLimitState, design_reliability
 P = ManipulatorParameters()
 
 #: the paper's Table 2 designs x_d = [I_m1, h, b] and its MCS / FORM reliabilities
-TABLE2 = np.array([
-    [2e-5, 0.0025, 0.0290], [2e-5, 0.0020, 0.0290], [2e-5, 0.0010, 0.0290],
-    [5e-5, 0.0025, 0.0290], [5e-5, 0.0020, 0.0290], [5e-5, 0.0010, 0.0290],
-    [5e-5, 0.0025, 0.0250], [5e-5, 0.0010, 0.0250],
-    [5e-6, 0.0025, 0.0270], [5e-6, 0.0010, 0.0270],
-])
+TABLE2 = TABLE2_DESIGNS
 
 
 def test_limit_state_is_delta_u_minus_delta_row_by_row():
