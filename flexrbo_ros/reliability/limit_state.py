@@ -14,9 +14,9 @@ and chunks internally. That is what makes a population of 45 designs cheap to as
 
 Defaults for FORM on this limit state (:data:`FORM_DEFAULTS`) differ from the generic
 ones because ``delta`` is a maximum over time found by a peak search: it is accurate to
-about ``1e-4`` relative rather than to round-off, depends slightly on the other rows of
-its call (the search grid follows the batch), and has kinks where the accelerating and
-braking peaks swap. So: central differences with a step of ``0.1`` in standard-normal
+about ``1e-4`` relative rather than to round-off (a row's value does not depend on the
+other rows of its call: the search grid follows the row's own first frequency), and has
+kinks where the accelerating and braking peaks swap. So: central differences with a step of ``0.1`` in standard-normal
 units (``delta`` changes by about 0.5 % over it, far above that noise, while steps much
 longer straddle the kinks; measured over 40 designs, steps of 0.02 to 0.25 give the same
 reliabilities, 0.1 converges most often); the limit-state tolerance ``5e-4 * delta_u``,
