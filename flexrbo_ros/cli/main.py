@@ -1,9 +1,10 @@
 """Entry point of the ``flexrbo`` console script.
 
 Each subcommand lives in its own module of :mod:`flexrbo_ros.cli` and exposes
-``add_arguments(parser)`` and ``run(args) -> int``. Modules are imported only when
-their subcommand runs, so ``flexrbo --help`` stays fast and in-process commands never
-import rclpy.
+``add_arguments(parser)`` and ``run(args) -> int``. Every module is imported to build
+the parser, so modules import their heavy dependencies (scipy, pymoo, matplotlib, rclpy)
+inside ``run``: ``flexrbo --help`` stays fast and in-process commands never import
+rclpy.
 
 Bad input exits with status 2 and one line on stderr (``flexrbo: error: ...``), never a
 traceback.
