@@ -138,7 +138,7 @@ def main() -> int:
     print(f"  service answers equal to in-process (1 and 2 workers): {equal}")
     ok = overhead < 1.3 and speedup >= 1.6 and equal
     print(f"  targets {'met' if ok else 'NOT met'}")
-    return 0
+    return 0 if ok else 1  # like every bench: a missed target fails `make bench`
 
 
 if __name__ == "__main__":
