@@ -85,14 +85,18 @@ def run(args: argparse.Namespace) -> int:
     w = np.linspace(1.0, FRF_MAX_OMEGA, 4000)
     H = frf(system.matrices, w, params.damping)
     mag = np.abs(H["tip"])
-    fr_cols = [w, mag[0], mag[1:].min(0) if len(u) > 1 else mag[0], mag[1:].max(0) if len(u) > 1 else mag[0]]
+    hub = np.abs(H["hub"])
+    fr_cols, fr_header = [w], ["omega"]
+    for name, m in (("tip_receptance", mag), ("hub_receptance", hub)):
+        fr_header += [name, name + "_min", name + "_max"]
+        fr_cols += [m[0], m[1:].min(0) if len(u) > 1 else m[0], m[1:].max(0) if len(u) > 1 else m[0]]
     files.append(os.path.join(args.out, "frf.csv"))
-    write_atomic(files[1], _csv(["omega", "tip_receptance", "tip_receptance_min", "tip_receptance_max"], fr_cols))
+    write_atomic(files[1], _csv(fr_header, fr_cols))
     t0, t1 = mv.window(params.manoeuvre)
     sel = (t >= t0) & (t <= t1)
     delta = np.max(np.abs(uu[:, sel]), axis=1)
     if not args.no_plots:
-        files += _plots(args.out, t, uu, w, mag)
+        files += _plots(args.out, t, uu, w, mag, hub)
     summary = {
         "design": x[0], "fidelity": args.fidelity, "samples": int(args.samples), "seed": args.seed,
         "delta_mean_inputs": delta[0], "delta_min": delta[1:].min() if len(u) > 1 else delta[0],
@@ -108,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _plots(out, t, uu, w, mag) -> list[str]:
+def _plots(out, t, uu, w, mag, hub) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -124,12 +128,15 @@ def _plots(out, t, uu, w, mag) -> list[str]:
     fig.tight_layout()
     files.append(os.path.join(out, "tip_deflection.png"))
     _savefig(fig, files[-1])
-    fig, ax = plt.subplots(figsize=(7, 4))
-    if len(mag) > 1:
-        ax.fill_between(w, mag[1:].min(0), mag[1:].max(0), color="tab:orange", alpha=0.3, label="envelope of samples")
-    ax.semilogy(w, mag[0], color="k", lw=1, label="mean inputs")
-    ax.set(xlabel="omega [rad/s]", ylabel="|H_tip| [m/(N m)]", title="FRF torque to tip deflection (cf. Fig. 7b)")
-    ax.legend()
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for ax, m, label, unit in ((axes[0], mag, "|H_tip|", "m/(N m)"), (axes[1], hub, "|H_hub|", "rad/(N m)")):
+        if len(m) > 1:
+            ax.fill_between(w, m[1:].min(0), m[1:].max(0), color="tab:orange", alpha=0.3, label="envelope of samples")
+        ax.semilogy(w, m[0], color="k", lw=1, label="mean inputs")
+        ax.set(ylabel=f"{label} [{unit}]")
+        ax.legend()
+    axes[0].set_title("FRF: torque to tip deflection and to hub angle (cf. Fig. 7b, Eq. 12)")
+    axes[1].set_xlabel("omega [rad/s]")
     fig.tight_layout()
     files.append(os.path.join(out, "frf.png"))
     _savefig(fig, files[-1])

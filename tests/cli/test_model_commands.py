@@ -71,4 +71,12 @@ def test_simulate_writes_histories_with_envelopes_and_plots(capsys, tmp_path):
     assert phi[-1] == pytest.approx(ManipulatorParameters().manoeuvre.angle, rel=1e-3)
     for name in ("tip_deflection.png", "frf.png", "frf.csv"):
         assert (tmp_path / name).stat().st_size > 0
+    with open(tmp_path / "frf.csv") as f:
+        frf_rows = list(csv.DictReader(f))
+    assert {"omega", "tip_receptance", "hub_receptance", "hub_receptance_min", "hub_receptance_max"} <= set(frf_rows[0])
+    # far below omega_1 the hub receptance is the rigid body's 1/(J w^2)
+    p = ManipulatorParameters()
+    J = 2e-5 + p.material.density * 0.0025 * 0.029 * p.link.length**3 / 3 + p.tip.mass * p.link.length**2
+    w0, h0 = float(frf_rows[0]["omega"]), float(frf_rows[0]["hub_receptance"])
+    assert h0 == pytest.approx(1 / (J * w0**2), rel=1e-3)
     assert out["delta_min"] <= out["delta_max"]
