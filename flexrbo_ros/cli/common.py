@@ -10,10 +10,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
-import tempfile
 from typing import Any
 
 
@@ -30,6 +28,49 @@ def add_design_argument(parser: argparse.ArgumentParser, required: bool = True) 
         required=required,
         help="design x_d: hub inertia I_m1 [kg m^2], link thickness h [m], width b [m]",
     )
+
+
+FIDELITY_HELP = ("linear: the linearised model solved exactly by modal superposition; "
+                 "nonlinear: Eq. 9 integrated (implicit midpoint)")
+UNCERTAINTY_HELP = "uncertain inputs: lumped E, rho, m_p (D9) or KL random fields of E(x), rho(x) (D10)"
+
+
+def add_fidelity_argument(parser: argparse.ArgumentParser, default: str = "linear", server_default: bool = False) -> None:
+    """``--fidelity linear|nonlinear``; with ``server_default`` an empty default means
+    "the server's own"."""
+    choices = ["linear", "nonlinear"] + ([""] if server_default else [])
+    parser.add_argument("--fidelity", choices=choices, default="" if server_default else default,
+                        help=FIDELITY_HELP + (" (default: the server's)" if server_default else f" (default {default})"))
+
+
+def add_uncertainty_argument(parser: argparse.ArgumentParser, server_default: bool = False) -> None:
+    """``--uncertainty lumped|field`` (see :func:`add_fidelity_argument`)."""
+    choices = ["lumped", "field"] + ([""] if server_default else [])
+    parser.add_argument("--uncertainty", choices=choices, default="" if server_default else "lumped",
+                        help=UNCERTAINTY_HELP + (" (default: the server's)" if server_default else " (default lumped)"))
+
+
+def reliability_rows(rec: dict) -> list[tuple[str, str]]:
+    """The rows of ``flexrbo reliability`` and ``flexrbo call reliability`` for a record
+    with the keys of their ``--json`` output."""
+
+    def num(v, fmt=".6g"):
+        return "n/a" if v is None else format(v, fmt)
+
+    rows = [("design [I_m1 kg m^2, h m, b m]", " ".join(f"{v:.6g}" for v in rec["design"])),
+            ("reliability R_f", num(rec["reliability"], ".4f")),
+            ("beta", num(rec["beta"], ".4f")),
+            ("failure_probability", num(rec["failure_probability"], ".4g"))]
+    if rec["ci95"] is not None:
+        rows += [("std_error", num(rec["std_error"], ".3g")),
+                 ("ci95 (failure probability)", f"[{num(rec['ci95'][0], '.4g')}, {num(rec['ci95'][1], '.4g')}]")]
+    rows += [("model_evaluations", str(rec["model_evaluations"])), ("converged", str(rec["converged"]))]
+    if rec["design_point_physical"]:
+        rows.append(("design_point (u)", " ".join(f"{v:.4g}" for v in rec["design_point"])))
+        if len(rec["design_point_physical"]) <= 6:
+            rows += [(f"  {k}", f"{v:.6g}") for k, v in rec["design_point_physical"].items()]
+    rows += [("elapsed_s", f"{rec['elapsed_s']:.3f}"), ("message", rec["message"])]
+    return rows
 
 
 def add_model_arguments(parser: argparse.ArgumentParser) -> None:
@@ -90,22 +131,9 @@ def design_from_args(args: argparse.Namespace):
 
 def jsonable(value: Any) -> Any:
     """numpy scalars/arrays to plain Python; non-finite floats to None (strict JSON)."""
-    import numpy as np
+    from flexrbo_ros.jsonable import to_jsonable
 
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        v = float(value)
-        return v if math.isfinite(v) else None
-    return value
+    return to_jsonable(value)
 
 
 def print_json(obj: Any, stream=None) -> None:
@@ -114,21 +142,12 @@ def print_json(obj: Any, stream=None) -> None:
 
 
 def write_atomic(path: str, data: str | bytes) -> None:
-    """Write a file so that readers see either the old or the whole new content."""
-    folder = os.path.dirname(os.path.abspath(path)) or "."
-    os.makedirs(folder, exist_ok=True)
-    mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix="." + os.path.basename(path) + ".")
-    try:
-        with os.fdopen(fd, mode) as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write a file so that readers see either the old or the whole new content
+    (creating its folder); see :mod:`flexrbo_ros.atomic`."""
+    from flexrbo_ros.atomic import atomic_write_bytes
+
+    os.makedirs(os.path.dirname(os.path.abspath(path)) or ".", exist_ok=True)
+    atomic_write_bytes(path, data.encode("utf-8") if isinstance(data, str) else data)
 
 
 def print_table(rows: list[tuple[str, str]], stream=None) -> None:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from flexrbo_ros.cli.common import CLIError, add_model_arguments, model_parameters, print_json
+from flexrbo_ros.cli.common import CLIError, add_fidelity_argument, add_model_arguments, add_uncertainty_argument, model_parameters, print_json
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,10 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="samples per design of the sampling methods (default: the library's)")
     parser.add_argument("--reliability-seed", type=int, default=0,
                         help="seed of the reliability samples, common to all designs (default 0)")
-    parser.add_argument("--uncertainty", default="lumped", choices=["lumped", "field"],
-                        help="uncertainty model: lumped random variables (D9) or KL fields (D10)")
-    parser.add_argument("--fidelity", default="linear", choices=["linear", "nonlinear"],
-                        help="model of the vibration limit state (default linear, exact modal)")
+    add_uncertainty_argument(parser)
+    add_fidelity_argument(parser)
     parser.add_argument("--crossover-prob", type=float, default=0.8, help="SBX crossover probability (default 0.8)")
     parser.add_argument("--out", metavar="DIR", help="write result.json, solutions.csv, history.csv, "
                         "plots and the per-generation checkpoint into DIR")
@@ -154,7 +152,7 @@ def _plot_optima(results, path) -> None:
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    from flexrbo_ros.optimisation.atomic import atomic_write_bytes
+    from flexrbo_ros.atomic import atomic_write_bytes
     from flexrbo_ros.optimisation.output import _png
     from flexrbo_ros.optimisation.problems import QUANTITIES
 

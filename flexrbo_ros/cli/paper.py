@@ -80,7 +80,7 @@ def _plt():
 
 
 def _save(fig, path: Path) -> str:
-    from flexrbo_ros.optimisation.atomic import atomic_write_bytes
+    from flexrbo_ros.atomic import atomic_write_bytes
     from flexrbo_ros.optimisation.output import _png
 
     atomic_write_bytes(path, _png(fig))
@@ -504,7 +504,7 @@ SECTION_FUNCS = {"model": section_model, "kl": section_kl, "mcs": section_mcs, "
 
 
 def run(args: argparse.Namespace) -> int:
-    from flexrbo_ros.optimisation.atomic import atomic_write_text
+    from flexrbo_ros.atomic import atomic_write_text
 
     chosen = [s.strip() for s in args.sections.split(",") if s.strip()]
     bad = [s for s in chosen if s not in SECTIONS]

@@ -59,7 +59,7 @@ from pymoo.termination import get_termination
 
 from flexrbo_ros.model.parameters import ManipulatorParameters
 
-from .atomic import atomic_write_bytes
+from flexrbo_ros.atomic import atomic_write_bytes
 from .evaluation import EvaluationSettings, InProcessEvaluator
 from .problems import REPORTED, Evaluator, ProblemSpec, RBDOProblem, check_quantities, constraint_values, problem_spec, to_design
 

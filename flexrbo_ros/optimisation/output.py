@@ -1,6 +1,6 @@
 """Result files of a run: JSON, CSV and PNG plots in the style of the paper's Figs. 9-10.
 
-Every file is written atomically (see :mod:`.atomic`). Plots use matplotlib's Agg
+Every file is written atomically (see :mod:`flexrbo_ros.atomic`). Plots use matplotlib's Agg
 backend (no display needed); each objective is drawn under its natural sign.
 """
 
@@ -13,7 +13,9 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
+from flexrbo_ros.jsonable import to_jsonable
+
+from flexrbo_ros.atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
 from .driver import OptimisationResult
 from .problems import QUANTITIES, REPORTED
 
@@ -154,23 +156,7 @@ def write_outputs(result: OptimisationResult, out_dir, *, plots: bool = True) ->
 
 def result_json(result: OptimisationResult) -> dict:
     """The result as strict-JSON data (non-finite numbers become null)."""
-    return _jsonable(result.to_dict())
-
-
-def _jsonable(v):
-    if isinstance(v, dict):
-        return {str(k): _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return _jsonable(v.tolist())
-    if isinstance(v, (np.bool_, bool)):
-        return bool(v)
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        return float(v) if np.isfinite(v) else None
-    return v
+    return to_jsonable(result.to_dict())
 
 
 def checkpoint_path(out_dir) -> Path:

@@ -16,39 +16,14 @@ Conventions shared by every method (standard-normal space ``u``):
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
+from flexrbo_ros.jsonable import to_jsonable
+
 __all__ = ["FormResult", "SamplingResult", "to_jsonable"]
-
-
-def to_jsonable(value: Any) -> Any:
-    """Convert numpy arrays/scalars, tuples and nested containers to plain Python.
-
-    Non-finite floats (``nan``, ``inf``) become ``None`` so that the output is strict
-    JSON (``json.dumps(..., allow_nan=False)`` works). An infinite ``beta`` only occurs
-    for a sampling estimate with no failures (or no survivors); its probabilities stay
-    finite, so nothing is lost.
-    """
-    if isinstance(value, np.ndarray):
-        return [to_jsonable(v) for v in value.tolist()]
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, (np.integer, int)):
-        return int(value)
-    if isinstance(value, (np.floating, float)):
-        v = float(value)
-        return v if math.isfinite(v) else None
-    if isinstance(value, dict):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [to_jsonable(v) for v in value]
-    if value is None or isinstance(value, str):
-        return value
-    raise TypeError(f"cannot convert {type(value).__name__} to JSON")
 
 
 def _short(value: Any) -> str:
@@ -63,8 +38,20 @@ def _short(value: Any) -> str:
     return repr(value)
 
 
+@dataclass(repr=False)
 class _ResultMixin:
-    """repr and to_dict shared by the result dataclasses."""
+    """The fields every method reports (see the subclasses' docstrings), repr and to_dict."""
+
+    beta: float
+    reliability: float
+    failure_probability: float
+    design_point: np.ndarray | None
+    importance_factors: np.ndarray | None
+    evaluations: int
+    iterations: int
+    converged: bool
+    message: str
+    method: str
 
     @property
     def success(self) -> bool:
@@ -142,16 +129,6 @@ class FormResult(_ResultMixin):
         variables, and the design point in physical units with its names.
     """
 
-    beta: float
-    reliability: float
-    failure_probability: float
-    design_point: np.ndarray | None
-    importance_factors: np.ndarray | None
-    evaluations: int
-    iterations: int
-    converged: bool
-    message: str
-    method: str
     status: int = 0
     calls: int = 0
     g0: float = float("nan")
@@ -206,16 +183,6 @@ class SamplingResult(_ResultMixin):
         variables, and the design point in physical units with its names.
     """
 
-    beta: float
-    reliability: float
-    failure_probability: float
-    design_point: np.ndarray | None
-    importance_factors: np.ndarray | None
-    evaluations: int
-    iterations: int
-    converged: bool
-    message: str
-    method: str
     std_error: float
     ci95: tuple[float, float]
     reliability_ci95: tuple[float, float]

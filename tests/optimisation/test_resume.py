@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from flexrbo_ros.optimisation import OptimiserSettings, optimise
-from flexrbo_ros.optimisation import atomic
+from flexrbo_ros import atomic
 from flexrbo_ros.optimisation.driver import load_checkpoint
 from flexrbo_ros.optimisation.output import result_json
 
