@@ -34,7 +34,8 @@ import json
 import sys
 import time
 
-from flexrbo_ros.cli.common import CLIError, add_design_argument, print_json, print_table
+from flexrbo_ros.cli.common import (CLIError, add_design_argument, add_fidelity_argument, add_uncertainty_argument,
+                                     print_json, print_table, reliability_rows)
 
 NAMESPACE = "/flexrbo"
 REFUSED = 1
@@ -56,8 +57,8 @@ def _reliability_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=int, default=0, metavar="N",
                    help="samples of mcs/lhs/is (default: the server's, else 15000 for mcs/lhs, 2000 for is)")
     p.add_argument("--seed", type=int, default=-1, help="seed of every random draw (default: the server's, 0)")
-    p.add_argument("--fidelity", default="", choices=["", "linear", "nonlinear"], help="model of the limit state")
-    p.add_argument("--uncertainty", default="", choices=["", "lumped", "field"], help="uncertainty model")
+    add_fidelity_argument(p, server_default=True)
+    add_uncertainty_argument(p, server_default=True)
     p.add_argument("--server", default="", metavar="NAME",
                    help="reliability server (node name such as reliability_2, or a service name); default: the first found")
 
@@ -95,8 +96,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--method", default="form", choices=["form", "mcs", "lhs", "is"], help="reliability method")
     p.add_argument("--samples", type=int, default=None, help="samples per design of the sampling methods")
     p.add_argument("--reliability-seed", type=int, default=0, help="seed of the reliability samples (default 0)")
-    p.add_argument("--uncertainty", default="lumped", choices=["lumped", "field"], help="uncertainty model")
-    p.add_argument("--fidelity", default="linear", choices=["linear", "nonlinear"], help="limit-state model")
+    add_uncertainty_argument(p)
+    add_fidelity_argument(p)
     p.add_argument("--crossover-prob", type=float, default=0.8, help="SBX crossover probability (default 0.8)")
     p.add_argument("--out", metavar="DIR", default="",
                    help="results folder on the optimiser's machine (default: its output_root/<problem>)")
@@ -176,24 +177,8 @@ def _reliability(args, s) -> int:
         print_json(rec)
         return 0
 
-    def num(v, fmt=".6g"):
-        return "n/a" if v is None else format(v, fmt)
-
-    rows = [("server", server),
-            ("design [I_m1 kg m^2, h m, b m]", " ".join(f"{v:.6g}" for v in rec["design"])),
-            ("method", rec["method"]),
-            ("reliability R_f", num(rec["reliability"], ".4f")),
-            ("beta", num(rec["beta"], ".4f")),
-            ("failure_probability", num(rec["failure_probability"], ".4g"))]
-    if rec["ci95"] is not None:
-        rows += [("std_error", num(rec["std_error"], ".3g")),
-                 ("ci95 (failure probability)", f"[{num(rec['ci95'][0], '.4g')}, {num(rec['ci95'][1], '.4g')}]")]
-    rows += [("model_evaluations", str(rec["model_evaluations"])), ("converged", str(rec["converged"]))]
-    if rec["design_point_physical"]:
-        rows.append(("design_point (u)", " ".join(f"{v:.4g}" for v in rec["design_point"])))
-        if len(rec["design_point_physical"]) <= 6:
-            rows += [(f"  {k}", f"{v:.6g}") for k, v in rec["design_point_physical"].items()]
-    rows += [("elapsed_s", f"{rec['elapsed_s']:.3f}"), ("message", rec["message"])]
+    rows = [("server", server)] + reliability_rows(rec)
+    rows.insert(2, ("method", rec["method"]))
     print_table(rows)
     return 0
 

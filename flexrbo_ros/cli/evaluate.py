@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_design_argument, add_model_arguments, design_from_args, model_parameters, print_json, print_table
+from .common import add_design_argument, add_model_arguments, add_uncertainty_argument, design_from_args, model_parameters, print_json, print_table
 
 UNITS = {
     "mass": "kg",
@@ -24,8 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sigma-method", choices=("samples", "first-order"), default="samples",
                    help="sigma_omega1 from LHS samples or a first-order estimate")
     p.add_argument("--seed", type=int, default=0, help="seed of the sigma_omega1 samples")
-    p.add_argument("--uncertainty", choices=("lumped", "field"), default="lumped",
-                   help="uncertain inputs: lumped E, rho, m_p (D9) or KL random fields (D10)")
+    add_uncertainty_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_model_arguments(p)
 

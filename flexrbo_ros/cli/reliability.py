@@ -10,7 +10,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from .common import CLIError, add_design_argument, add_model_arguments, design_from_args, model_parameters, print_json, print_table
+from .common import (CLIError, add_design_argument, add_fidelity_argument, add_model_arguments, add_uncertainty_argument,
+                     design_from_args, model_parameters, print_json, print_table, reliability_rows)
 
 METHODS = ("form", "mcs", "lhs", "is")
 
@@ -23,10 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=int, metavar="N",
                    help="samples of mcs/lhs/is (default 15000 for mcs and lhs, 2000 for is)")
     p.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
-    p.add_argument("--fidelity", choices=("linear", "nonlinear"), default="linear",
-                   help="linearised model solved exactly (default) or the nonlinear Eq. 9 integrated")
-    p.add_argument("--uncertainty", choices=("lumped", "field"), default="lumped",
-                   help="uncertain inputs: lumped E, rho, m_p (D9) or KL random fields (D10)")
+    add_fidelity_argument(p)
+    add_uncertainty_argument(p)
     p.add_argument("--max-evaluations", type=int, metavar="N",
                    help="FORM budget of model runs (default: none); FORM stops and says so when reached")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -90,26 +89,8 @@ def run(args: argparse.Namespace) -> int:
         print_json(rec)
         return 0
 
-    def num(v, fmt=".6g"):
-        return "n/a" if v is None else format(v, fmt)
-
-    rows = [
-        ("design [I_m1 kg m^2, h m, b m]", " ".join(f"{v:.6g}" for v in rec["design"])),
-        ("method", rec["method"] + ("" if args.method == "form" else f" ({rec['samples']} samples, seed {args.seed})")),
-        ("reliability R_f", num(rec["reliability"], ".4f")),
-        ("beta", num(rec["beta"], ".4f")),
-        ("failure_probability", num(rec["failure_probability"], ".4g")),
-    ]
-    if rec["ci95"] is not None:
-        rows += [("std_error", num(rec["std_error"], ".3g")),
-                 ("ci95 (failure probability)", f"[{rec['ci95'][0]:.4g}, {rec['ci95'][1]:.4g}]")]
-    rows += [("model_evaluations", str(rec["model_evaluations"])),
-             ("converged", str(rec["converged"]))]
-    if rec["design_point_physical"]:
-        rows.append(("design_point (u)", " ".join(f"{v:.4g}" for v in rec["design_point"])))
-        if len(rec["design_point_physical"]) <= 6:
-            rows += [(f"  {k}", f"{v:.6g}") for k, v in rec["design_point_physical"].items()]
-    rows += [("elapsed_s", f"{rec['elapsed_s']:.3f}"), ("message", rec["message"])]
+    rows = reliability_rows(rec)
+    rows.insert(1, ("method", rec["method"] + ("" if args.method == "form" else f" ({rec['samples']} samples, seed {args.seed})")))
     print_table(rows)
     from flexrbo_ros.model.parameters import within_bounds
 

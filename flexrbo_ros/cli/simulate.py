@@ -6,7 +6,8 @@ from __future__ import annotations
 import argparse
 import os
 
-from .common import CLIError, add_design_argument, add_model_arguments, design_from_args, model_parameters, print_json, write_atomic
+from .common import (CLIError, add_design_argument, add_fidelity_argument, add_model_arguments, add_uncertainty_argument,
+                     design_from_args, model_parameters, print_json, write_atomic)
 
 MAX_SAMPLES = 100000
 FRF_MAX_OMEGA = 4000.0  #: [rad/s] upper end of the FRF grid (covers omega_1 and omega_2)
@@ -17,9 +18,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=int, default=1, metavar="N",
                    help="parameter samples (1 = the mean inputs only; default 1)")
     p.add_argument("--seed", type=int, default=0, help="seed of the LHS samples")
-    p.add_argument("--fidelity", choices=("nonlinear", "linear"), default="nonlinear",
-                   help="nonlinear Eq. 9 (implicit midpoint) or exact linear modal solution")
-    p.add_argument("--uncertainty", choices=("lumped", "field"), default="lumped")
+    add_fidelity_argument(p, default="nonlinear")
+    add_uncertainty_argument(p)
     p.add_argument("--dt", type=float, default=2.5e-4, help="output (and integration) time step [s]")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for simulation.csv, frf.csv and the plots")
     p.add_argument("--no-plots", action="store_true", help="write the CSV files only")

@@ -17,7 +17,7 @@ import time
 
 from flexrbo_ros.paper_tables import TABLE2
 
-from .common import CLIError, add_model_arguments, model_parameters, print_json, write_atomic
+from .common import CLIError, add_fidelity_argument, add_model_arguments, add_uncertainty_argument, model_parameters, print_json, write_atomic
 
 #: Table 2 of the paper: x_d = [I_m1, h, b], R_f (MCS), R_f (FORM), n_f (MCS), n_f (FORM)
 PAPER_TABLE2 = TABLE2
@@ -34,10 +34,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=int, default=15000, metavar="N",
                    help="LHS samples per design for the MCS column (default 15000, the paper's)")
     p.add_argument("--seed", type=int, default=0, help="seed of the MCS samples (default 0)")
-    p.add_argument("--fidelity", choices=("linear", "nonlinear"), default="linear",
-                   help="linearised model solved exactly (default) or the nonlinear Eq. 9 integrated")
-    p.add_argument("--uncertainty", choices=("lumped", "field"), default="lumped",
-                   help="uncertain inputs: lumped E, rho, m_p (D9) or KL random fields (D10)")
+    add_fidelity_argument(p)
+    add_uncertainty_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the Markdown")
     add_model_arguments(p)
 
