@@ -142,6 +142,15 @@ class LinearResponse:
     def _locate(self, t: np.ndarray) -> np.ndarray:
         return np.searchsorted(self.starts, t, side="right") - 1
 
+    def _by_segment(self, tt: np.ndarray):
+        """For each torque segment holding points of ``tt`` (R, k): its coefficients, the
+        row and column indices of those points and their local times ``t - t0``."""
+        seg_idx = self._locate(tt)
+        for k, c in enumerate(self._coef):
+            r, cols = np.nonzero(seg_idx == k)
+            if r.size:
+                yield c, r, cols, tt[r, cols] - c.seg.t0
+
     def evaluate(self, t, *, hub: bool = False) -> dict[str, np.ndarray]:
         """Tip deflection ``u`` [m] with ``ud`` [m/s], ``udd`` [m/s^2] (and with ``hub=True``
         the hub angle ``phi`` [rad], ``phid`` [rad/s]) at times ``t`` [s] >= 0.
@@ -155,12 +164,7 @@ class LinearResponse:
         if hub:
             out["phi"] = np.zeros(tt.shape)
             out["phid"] = np.zeros(tt.shape)
-            seg_idx = self._locate(tt)
-            for k, c in enumerate(self._coef):
-                r, cols = np.nonzero(seg_idx == k)
-                if r.size == 0:
-                    continue
-                s = tt[r, cols] - c.seg.t0
+            for c, r, cols, s in self._by_segment(tt):
                 eta, etad, _ = self._modal(c, r, s)
                 hs = self.hub_shape[r]
                 rg, rgd = self._rigid(c, r, s)
@@ -172,12 +176,7 @@ class LinearResponse:
         """Exact tip u (and u', u'' if ``derivatives``) at per-sample times tt (R, k) of the
         samples ``rows`` (R,) (indices)."""
         out = {k: np.zeros(tt.shape) for k in (("u", "ud", "udd") if derivatives else ("u",))}
-        seg_idx = self._locate(tt)
-        for k, c in enumerate(self._coef):
-            r, cols = np.nonzero(seg_idx == k)
-            if r.size == 0:
-                continue
-            s = tt[r, cols] - c.seg.t0
+        for c, r, cols, s in self._by_segment(tt):
             g = rows[r]
             W = c.seg.freq
             ze = c.tip_z[g] * np.exp(1j * W * s) if c.seg.amp else None

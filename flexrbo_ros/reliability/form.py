@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.stats import norm
@@ -543,28 +544,11 @@ def form_batch(
     return [r for r in results]  # type: ignore[misc]
 
 
-def form(
-    g: Callable[[np.ndarray], np.ndarray],
-    dim: int,
-    *,
-    u0: np.ndarray | None = None,
-    method: str = "ihlrf",
-    tol: float = 1e-4,
-    stationarity_tol: float = 1e-4,
-    max_iterations: int = 100,
-    max_evaluations: int | None = None,
-    fd_step: float = 1e-3,
-    fd_scheme: str = "forward",
-    multistart: int = 0,
-    multistart_scale: float = 1.0,
-    seed=0,
-    line_search_points: int = 1,
-    g_scale: float | None = None,
-    step_tol: float = 1e-6,
-    recentre: bool = False,
-    beta_max: float | None = None,
-) -> FormResult:
+def form(g: Callable[[np.ndarray], np.ndarray], dim: int, **options: Any) -> FormResult:
     """FORM design point and signed reliability index of ``g`` (paper Eqs. 26-27).
+
+    ``options`` are the keyword options of :func:`form_batch` (the same defaults), one
+    limit state instead of K.
 
     Parameters
     ----------
@@ -623,10 +607,4 @@ def form(
     def g_batch(u: np.ndarray, k_index: np.ndarray) -> np.ndarray:
         return g(u)
 
-    return form_batch(
-        g_batch, 1, dim, u0=u0, method=method, tol=tol, stationarity_tol=stationarity_tol,
-        max_iterations=max_iterations, max_evaluations=max_evaluations, fd_step=fd_step,
-        fd_scheme=fd_scheme, multistart=multistart, multistart_scale=multistart_scale,
-        seed=seed, line_search_points=line_search_points, g_scale=g_scale,
-        step_tol=step_tol, recentre=recentre, beta_max=beta_max,
-    )[0]
+    return form_batch(g_batch, 1, dim, **options)[0]
