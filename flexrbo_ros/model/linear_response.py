@@ -79,6 +79,14 @@ class LinearResponse:
                 ds = np.full((S, 1), seg.t1 - seg.t0)
                 eta0, etad0, _ = (x[:, 0, :] for x in self._modal(c, np.arange(S)[:, None], ds))
                 r0, rd0 = (x[:, 0] for x in self._rigid(c, np.arange(S)[:, None], ds))
+        # the tip coefficients of every segment stacked, (segments, S[, ...]): an exact
+        # evaluation gathers each point's segment in one pass (see :meth:`_tip_at`)
+        self._damped = bool(np.any(self.sigma))
+        self._seg_freq = np.array([c.seg.freq if c.seg.amp else 0.0 for c in self._coef])
+        self._tip_a = np.stack([c.tip_a for c in self._coef])
+        self._tip_b = np.stack([c.tip_b for c in self._coef])
+        self._tip_z = np.stack([c.tip_z for c in self._coef]).astype(complex)
+        self._tip_cd = np.stack([np.stack(c.tip_cd, axis=1) for c in self._coef])  # (segments, S, 6, m)
 
     # -- construction -------------------------------------------------------------
     def _fit(self, seg, eta0, etad0, r0, rd0) -> _SegmentCoefficients:
@@ -174,58 +182,51 @@ class LinearResponse:
 
     def _tip_at(self, tt: np.ndarray, rows: np.ndarray, derivatives: bool = True) -> dict[str, np.ndarray]:
         """Exact tip u (and u', u'' if ``derivatives``) at per-sample times tt (R, k) of the
-        samples ``rows`` (R,) (indices)."""
-        out = {k: np.zeros(tt.shape) for k in (("u", "ud", "udd") if derivatives else ("u",))}
-        for c, r, cols, s in self._by_segment(tt):
-            g = rows[r]
-            W = c.seg.freq
-            ze = c.tip_z[g] * np.exp(1j * W * s) if c.seg.amp else None
-            arg = self.omega_d[g] * s[:, None]
-            cs, sn = np.cos(arg), np.sin(arg)
-            if np.any(self.sigma):
-                decay = np.exp(-self.sigma[g] * s[:, None])
-                cs, sn = cs * decay, sn * decay
-            u = c.tip_a[g] + c.tip_b[g] * s + np.einsum("qm,qm->q", c.tip_cd[0][g], cs) + np.einsum("qm,qm->q", c.tip_cd[1][g], sn)
-            if ze is not None:
-                u += ze.imag
-            out["u"][r, cols] = u
-            if not derivatives:
-                continue
-            c1, d1, c2, d2 = (x[g] for x in c.tip_cd[2:])
-            ud = c.tip_b[g] + np.einsum("qm,qm->q", c1, cs) + np.einsum("qm,qm->q", d1, sn)
-            udd = np.einsum("qm,qm->q", c2, cs) + np.einsum("qm,qm->q", d2, sn)
-            if ze is not None:
-                ud += (1j * W * ze).imag
-                udd += (-(W**2) * ze).imag
-            out["ud"][r, cols] = ud
-            out["udd"][r, cols] = udd
+        samples ``rows`` (R,) (indices): each point takes its own segment's coefficients."""
+        seg = self._locate(tt)
+        g = np.asarray(rows)[:, None]
+        s = tt - self.starts[seg]
+        W = self._seg_freq[seg]
+        ze = self._tip_z[seg, g] * np.exp(1j * W * s)
+        s3 = s[..., None]
+        arg = self.omega_d[g] * s3
+        cs, sn = np.cos(arg), np.sin(arg)
+        if self._damped:
+            decay = np.exp(-self.sigma[g] * s3)
+            cs, sn = cs * decay, sn * decay
+        cd = self._tip_cd[seg, g, : 6 if derivatives else 2]  # (R, k, 6|2, m)
+        out = {"u": self._tip_a[seg, g] + self._tip_b[seg, g] * s + np.vecdot(cd[..., 0, :], cs)
+               + np.vecdot(cd[..., 1, :], sn) + ze.imag}
+        if derivatives:
+            out["ud"] = (self._tip_b[seg, g] + np.vecdot(cd[..., 2, :], cs) + np.vecdot(cd[..., 3, :], sn)
+                         + (1j * W * ze).imag)
+            out["udd"] = np.vecdot(cd[..., 4, :], cs) + np.vecdot(cd[..., 5, :], sn) + (-(W**2) * ze).imag
         return out
 
     def _tip_grid(self, grid: np.ndarray, rows: np.ndarray, n_modes: int) -> np.ndarray:
         """Approximate tip u on a shared sorted grid (R, nt) for the samples ``rows`` (R,),
         summing the first ``n_modes`` elastic modes in float32 (a coarse search only;
         :meth:`_tip_at` is exact)."""
-        out = np.zeros((len(rows), grid.size), dtype=np.float32)
-        bounds = np.searchsorted(grid, [c.seg.t0 for c in self._coef] + [np.inf], side="left")
+        out = np.empty((len(rows), grid.size), dtype=np.float32)
+        bounds = np.searchsorted(grid, np.append(self.starts, np.inf), side="left")
+        modes = slice(0, min(n_modes, self.omega.shape[1]))
+        g = rows[:, None]
         for k, c in enumerate(self._coef):
             j0, j1 = bounds[k], bounds[k + 1]
             if j1 <= j0:
                 continue
             s = grid[j0:j1] - c.seg.t0
-            u = (c.tip_a[rows, None] + c.tip_b[rows, None] * s).astype(np.float32)
+            u = self._tip_a[k, g] + self._tip_b[k, g] * s
             if c.seg.amp:
-                z = c.tip_z[rows, None]
+                z = self._tip_z[k, g]
                 u += z.real * np.sin(c.seg.freq * s) + z.imag * np.cos(c.seg.freq * s)
             s32 = s.astype(np.float32)
-            damped = bool(np.any(self.sigma))
-            for i in range(min(n_modes, self.omega.shape[1])):
-                arg = self.omega_d[rows, i, None].astype(np.float32) * s32
-                cs, sn = np.cos(arg), np.sin(arg)
-                term = c.tip_cd[0][rows, i, None].astype(np.float32) * cs + c.tip_cd[1][rows, i, None].astype(np.float32) * sn
-                if damped:
-                    term *= np.exp(-(self.sigma[rows, i, None] * s)).astype(np.float32)
-                u += term
-            out[:, j0:j1] = u
+            arg = self.omega_d[rows, modes, None].astype(np.float32) * s32  # (R, modes, nt)
+            cd = self._tip_cd[k, rows, :2, modes].astype(np.float32)  # (R, 2, modes)
+            term = cd[:, 0, :, None] * np.cos(arg) + cd[:, 1, :, None] * np.sin(arg)
+            if self._damped:
+                term *= np.exp(-(self.sigma[rows, modes, None] * s)).astype(np.float32)
+            out[:, j0:j1] = u + term.sum(axis=1)
         return out
 
     # -- the vibration measure ------------------------------------------------------
@@ -254,28 +255,35 @@ class LinearResponse:
         ``grid_elements`` grid values (cache-sized: larger blocks are slower, not faster).
         """
         S = self.omega.shape[0]
-        best = np.empty(S)
-        best_t = np.empty(S)
+        k = candidates
         # each sample's grid depends on its own first frequency only (never on the other
         # samples of the call), rounded up a geometric ladder so that samples of similar
         # frequency share one grid and are evaluated together
         need = (t_end - t_start) * self.omega_d[:, 0] / (2 * np.pi) * points_per_period + 1
         step = np.ceil(np.log(np.maximum(need, 16.0) / 16.0) / np.log(GRID_LADDER))
         n_rows = np.ceil(16.0 * GRID_LADDER**step).astype(int) + 1
+        # 1. per grid size: the coarse search -> k candidate times and the cell width
+        cand = np.empty((S, k))
+        cell = (t_end - t_start) / (n_rows - 1.0)
         for n in np.unique(n_rows):
             members = np.nonzero(n_rows == n)[0]
-            self._peak_on_grid(members, int(n), t_start, t_end, search_modes, candidates, local_points,
-                               newton_iterations, grid_elements, best, best_t)
+            self._candidates_on_grid(members, int(n), t_start, t_end, search_modes, k, grid_elements, cand)
+        # 2. all samples at once, in cache-sized blocks: exact scan of each bracket, Newton
+        best = np.empty(S)
+        best_t = np.empty(S)
+        block = max(1, int(grid_elements // (8 * k * local_points)))
+        for lo in range(0, S, block):
+            rows = np.arange(lo, min(S, lo + block))
+            best[rows], best_t[rows] = self._refine(rows, cand[rows], cell[rows], t_start, t_end, local_points,
+                                                    newton_iterations)
         return best, best_t
 
-    def _peak_on_grid(self, members, n, t_start, t_end, search_modes, candidates, local_points, newton_iterations,
-                      grid_elements, best, best_t) -> None:
+    def _candidates_on_grid(self, members, n, t_start, t_end, search_modes, k, grid_elements, cand) -> None:
+        """The times of the ``k`` highest local maxima of |u_tip| on the coarse grid of
+        ``n`` points (rows ``members``), written to ``cand[members]``."""
         grid = np.linspace(t_start, t_end, n)
-        h = grid[1] - grid[0]
         chunk = max(1, int(grid_elements // n))
-        k = min(candidates, n - 2)
-        offsets = np.linspace(-h, h, local_points)
-        hs = offsets[1] - offsets[0]
+        kk = min(k, n - 2)
         for lo in range(0, len(members), chunk):
             rows = members[lo : lo + chunk]
             R = len(rows)
@@ -296,21 +304,32 @@ class LinearResponse:
             vertex = np.where(is_peak, vertex, -1.0)
             idx = np.empty((R, k), dtype=np.intp)
             ar = np.arange(R)
-            for c in range(k):  # k argmax passes: much faster than argpartition here
+            for c in range(kk):  # k argmax passes: much faster than argpartition here
                 idx[:, c] = np.argmax(vertex, axis=1)
                 vertex[ar, idx[:, c]] = -2.0
-            # local exact scan around every candidate: (R, k * local_points)
-            t = np.clip(grid[idx][:, :, None] + offsets, t_start, t_end).reshape(R, -1)
-            val = np.abs(self._tip_at(t, rows, derivatives=False)["u"])
-            j = np.argmax(val, axis=1)
-            tb = t[np.arange(R), j][:, None]
-            t_lo, t_hi = np.maximum(tb - hs, t_start), np.minimum(tb + hs, t_end)
-            for _ in range(newton_iterations):
-                r = self._tip_at(tb, rows)
-                udd = np.where(r["udd"] != 0, r["udd"], 1.0)
-                tb = np.clip(tb - r["ud"] / udd, t_lo, t_hi)
-            t_all = np.concatenate([tb, t[np.arange(R), j][:, None], np.broadcast_to(np.array([t_start, t_end]), (R, 2))], axis=1)
-            val = np.abs(self._tip_at(t_all, rows, derivatives=False)["u"])
-            j = np.argmax(val, axis=1)
-            best[rows] = val[np.arange(R), j]
-            best_t[rows] = t_all[np.arange(R), j]
+            idx[:, kk:] = idx[:, :1]  # (tiny grids only) repeat the best
+            cand[rows] = grid[idx]
+
+    def _refine(self, rows, cand, cell, t_start, t_end, local_points, newton_iterations):
+        """Exact maximum of |u_tip| near the candidate times ``cand`` (R, k) of ``rows``
+        (cell widths ``cell`` (R,)): a scan of ``local_points`` exact values over two cells
+        around each, then Newton steps on ``u' = 0`` from the best point, kept inside its
+        sub-cell; the window ends are candidates too. Returns (R,) values and times."""
+        R = len(rows)
+        ar = np.arange(R)
+        unit = np.linspace(-1.0, 1.0, local_points)
+        t = np.clip(cand[:, :, None] + cell[:, None, None] * unit, t_start, t_end).reshape(R, -1)
+        val = np.abs(self._tip_at(t, rows, derivatives=False)["u"])
+        j = np.argmax(val, axis=1)
+        t_scan = t[ar, j][:, None]
+        hs = (cell * (unit[1] - unit[0]))[:, None]
+        t_lo, t_hi = np.maximum(t_scan - hs, t_start), np.minimum(t_scan + hs, t_end)
+        tb = t_scan
+        for _ in range(newton_iterations):
+            r = self._tip_at(tb, rows)
+            udd = np.where(r["udd"] != 0, r["udd"], 1.0)
+            tb = np.clip(tb - r["ud"] / udd, t_lo, t_hi)
+        t_all = np.concatenate([tb, t_scan, np.broadcast_to(np.array([t_start, t_end]), (R, 2))], axis=1)
+        val = np.abs(self._tip_at(t_all, rows, derivatives=False)["u"])
+        j = np.argmax(val, axis=1)
+        return val[ar, j], t_all[ar, j]
