@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.stats import norm
+from scipy.special import ndtr  # Phi; what scipy.stats.norm.cdf/sf call, without their ~0.1 ms overhead
 
 from flexrbo_ros.reliability.result import FormResult
 
@@ -63,6 +63,12 @@ MERIT_GAMMA = 2.0
 MAX_LINE_SEARCH = 16
 #: first trial step of an iteration: min(1, LS_GROWTH * previous accepted step).
 LS_GROWTH = 2.0
+#: speculative line search: the stencil goes with a trial point only when |g(u)|/scale is
+#: below this (near the limit state the HL-RF step is nearly exact and is accepted; far
+#: from it, e.g. the first step from the origin, full steps are often rejected).
+SPECULATE_BELOW = 0.1
+#: speculative line search: trial steps per call after a rejected trial.
+SPECULATIVE_TRIALS = 4
 #: |u| below this counts as the origin for the stationarity test.
 U_TINY = 1e-12
 
@@ -86,6 +92,7 @@ class _Options:
     step_tol: float
     recentre: bool
     beta_max: float | None
+    speculative: bool = False
 
 
 @dataclass
@@ -154,14 +161,21 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
             f"exceed max_evaluations={opt.max_evaluations}; not converged",
         )
 
+    # the stencil around an accepted trial point, evaluated with it (``speculative``)
+    ahead: tuple[str, np.ndarray, np.ndarray] | None = None
     while True:
-        # ---- value (if unknown) and finite-difference gradient at u, one call
-        pts, h = _stencil(u, gu is None or opt.recentre, scheme, opt)
-        vals = yield pts
-        if vals is None:
-            return refused(len(pts))
-        out.evaluations += len(pts)
-        out.calls += 1
+        # ---- value (if unknown) and finite-difference gradient at u, one call (none if
+        # the stencil came with the trial point that was accepted)
+        if ahead is not None and ahead[0] == scheme:
+            h, vals = ahead[1], ahead[2]
+        else:
+            pts, h = _stencil(u, gu is None or opt.recentre, scheme, opt)
+            vals = yield pts
+            if vals is None:
+                return refused(len(pts))
+            out.evaluations += len(pts)
+            out.calls += 1
+        ahead = None
         if gu is None or opt.recentre:
             gu, vals = float(vals[0]), vals[1:]
         out.iterations += 1
@@ -217,7 +231,7 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
         # ---- HL-RF point
         u_hl = ((float(grad @ u) - gu) / gnorm**2) * grad
         if opt.beta_max is not None and unorm > opt.beta_max and float(np.linalg.norm(u_hl)) > opt.beta_max:
-            sf = float(norm.sf(opt.beta_max))
+            sf = float(ndtr(-opt.beta_max))
             side = "0" if g0 < 0 else "1"
             return finish(
                 BEYOND,
@@ -243,13 +257,33 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
             if trial and lam * dnorm <= opt.step_tol * max(1.0, unorm):
                 break  # shorter steps than step_tol cannot make progress
             n_try = min(opt.line_search_points, MAX_LINE_SEARCH - trial)
+            if opt.speculative and trial >= 2:
+                # after two rejected trials (the second, from the quadratic model, is
+                # usually accepted): the next shorter ones (down to step_tol) together, up
+                # to SPECULATIVE_TRIALS per call (one round instead of one per trial)
+                floor = opt.step_tol * max(1.0, unorm)
+                to_floor = math.ceil(math.log(max(lam * dnorm / floor, 1.0)) / math.log(1 / ARMIJO_B)) + 1
+                n_try = min(MAX_LINE_SEARCH - trial, SPECULATIVE_TRIALS, max(1, to_floor))
             lams = lam * ARMIJO_B ** np.arange(n_try)
             trial_pts = u + lams[:, None] * d
-            tv = yield trial_pts
+            spec = None
+            if (opt.speculative and n_try == 1 and not opt.recentre and not on_surface
+                    and abs(gu) <= SPECULATE_BELOW * scale):
+                # the trial point with its own stencil: if it is accepted (most steps are),
+                # the next gradient needs no call of its own (one round per iteration)
+                spec, h_spec = _stencil(trial_pts[0], False, scheme, opt)
+                tv = yield np.concatenate([trial_pts, spec], axis=0)
+                if tv is None:  # over budget: the trial point alone
+                    spec = None
+                    tv = yield trial_pts
+            else:
+                tv = yield trial_pts
             if tv is None:
                 return refused(len(trial_pts))
-            out.evaluations += len(trial_pts)
+            out.evaluations += len(tv)
             out.calls += 1
+            if spec is not None:
+                tv, spec_vals = tv[:1], tv[1:]
             merit = 0.5 * np.sum(trial_pts**2, axis=1) + c * np.abs(tv)
             ok = np.isfinite(tv) & (merit <= m0 + ARMIJO_A * lams * slope)
             if np.any(ok):
@@ -257,6 +291,8 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
                 u, gu = trial_pts[j].copy(), float(tv[j])
                 lam_prev = float(lams[j])
                 accepted = True
+                if spec is not None:
+                    ahead = (scheme, h_spec, spec_vals)
             elif n_try == 1 and np.isfinite(merit[0]):
                 # safeguarded minimiser of the quadratic through m0, slope and m(lam)
                 lo = lams[0]
@@ -302,8 +338,8 @@ def _make_result(best: _Outcome, g0: float | None, opt: _Options, evaluations: i
     beta = _beta_of(best.u, g0)
     return FormResult(
         beta=beta,
-        reliability=float(norm.cdf(beta)),
-        failure_probability=float(norm.sf(beta)),
+        reliability=float(ndtr(beta)),
+        failure_probability=float(ndtr(-beta)),
         design_point=None if best.u is None else best.u.copy(),
         importance_factors=None if best.alpha is None else best.alpha.copy(),
         evaluations=int(evaluations),
@@ -342,13 +378,16 @@ def _run_problem(starts: np.ndarray, opt: _Options) -> Generator[np.ndarray, np.
         size = extra
         for i in sorted(pending):
             req = pending[i]
-            if budget is not None and used + size + len(req) > budget:
-                try:
-                    gens[i].send(None)
+            while req is not None and budget is not None and used + size + len(req) > budget:
+                try:  # refused: the start stops, or asks for fewer points
+                    req = gens[i].send(None)
                 except StopIteration as stop:
                     outcomes[i] = stop.value
+                    req = None
+            if req is None:
                 del pending[i]
                 continue
+            pending[i] = req
             taken.append(i)
             parts.append(req)
             size += len(req)
@@ -398,7 +437,7 @@ def _run_problem(starts: np.ndarray, opt: _Options) -> Generator[np.ndarray, np.
 def _options(method: str, tol: float, stationarity_tol: float, max_iterations: int,
              max_evaluations: int | None, fd_step: float, fd_scheme: str,
              line_search_points: int, g_scale: float | None, step_tol: float,
-             recentre: bool, beta_max: float | None) -> _Options:
+             recentre: bool, beta_max: float | None, speculative: bool = False) -> _Options:
     if method not in ("hlrf", "ihlrf"):
         raise ValueError(f"method must be 'hlrf' or 'ihlrf', not {method!r}")
     if fd_scheme not in ("forward", "central"):
@@ -421,7 +460,7 @@ def _options(method: str, tol: float, stationarity_tol: float, max_iterations: i
                     None if max_evaluations is None else int(max_evaluations),
                     float(fd_step), fd_scheme, int(line_search_points),
                     None if g_scale is None else float(g_scale), float(step_tol),
-                    bool(recentre), None if beta_max is None else float(beta_max))
+                    bool(recentre), None if beta_max is None else float(beta_max), bool(speculative))
 
 
 def _starts(u0: np.ndarray, multistart: int, scale: float, seed) -> np.ndarray:
@@ -455,6 +494,7 @@ def form_batch(
     step_tol: float = 1e-6,
     recentre: bool = False,
     beta_max: float | None = None,
+    speculative: bool = False,
 ) -> list[FormResult]:
     """FORM for K independent limit states at once, one stacked call per round.
 
@@ -497,7 +537,7 @@ def form_batch(
     if K < 0 or dim < 1:
         raise ValueError("K must be >= 0 and dim >= 1")
     opt = _options(method, tol, stationarity_tol, max_iterations, max_evaluations, fd_step,
-                   fd_scheme, line_search_points, g_scale, step_tol, recentre, beta_max)
+                   fd_scheme, line_search_points, g_scale, step_tol, recentre, beta_max, speculative)
     if u0 is None:
         U0 = np.zeros((K, dim))
     else:
@@ -596,6 +636,13 @@ def form(g: Callable[[np.ndarray], np.ndarray], dim: int, **options: Any) -> For
     line_search_points
         iHLRF trial steps ``1, 1/2, 1/4, ...`` evaluated per call (default 1: fewest
         points; larger values: fewer calls).
+    speculative
+        Evaluate each (single-point) line-search trial together with the gradient
+        stencil around it. When the trial is accepted, which is the rule on a nearly
+        linear limit state, the next iteration needs no call of its own: about half the
+        calls (rounds), the same iterates and results; a rejected trial wastes its
+        stencil (``dim`` or ``2 dim`` points, counted). Worth it when a call costs more
+        than its points (a vectorised or remote ``g``); default False (fewest points).
 
     Returns
     -------

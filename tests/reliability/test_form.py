@@ -203,6 +203,44 @@ def test_budget_is_enforced_and_reported(method):
     assert not none.converged and none.evaluations == 0 and math.isnan(none.beta)
 
 
+# ------------------------------------------------------------------ speculative stencils
+def exp_linear(u):
+    """Same zero set as ``2 - a.u`` with a = (1, -1, 0.5): beta = 2/|a| exactly."""
+    return np.expm1(2.0 - u @ np.array([1.0, -1.0, 0.5]))
+
+
+@pytest.mark.parametrize("g, dim, exact", [
+    (exp_linear, 3, 2.0 / math.sqrt(2.25)),
+    (parab, 2, math.sqrt(5.0)),
+    (yang_cubic, 2, 2.2260),
+])
+def test_speculative_stencils_save_calls_not_accuracy(g, dim, exact):
+    """The stencil sent with a trial point near the surface: fewer calls (rounds), every
+    point still counted, and the same design point as the plain iteration."""
+    u0 = np.array([0.1, 0.2, 0.0][:dim]) if g is parab else None  # off the paraboloid's saddle
+    plain_g, spec_g = Counting(g), Counting(g)
+    plain = form(plain_g, dim, fd_scheme="central", tol=1e-8, u0=u0)
+    spec = form(spec_g, dim, fd_scheme="central", tol=1e-8, u0=u0, speculative=True)
+    assert plain.converged and spec.converged, (plain.message, spec.message)
+    assert spec.beta == pytest.approx(exact, abs=1e-3)
+    assert spec.beta == pytest.approx(plain.beta, abs=1e-6)
+    assert spec.evaluations == spec_g.points and spec.calls == len(spec_g.rows)
+    assert spec.calls < plain.calls
+    # a trial point sent with its stencil: 1 + 2 dim rows in one call
+    assert 1 + 2 * dim in spec_g.rows
+
+
+def test_speculative_budget_falls_back_to_the_trial_point_alone():
+    free = form(yang_cubic, 2, speculative=True)
+    assert free.converged
+    for budget in range(0, free.evaluations + 3):
+        g = Counting(yang_cubic)
+        r = form(g, 2, speculative=True, max_evaluations=budget)
+        assert g.points <= budget and r.evaluations == g.points
+        assert r.converged or r.status in (1, 2), r.message
+    assert r.converged and r.evaluations == free.evaluations
+
+
 def test_budget_is_shared_by_multistart_starts():
     g = Counting(parab)
     r = form(g, 2, multistart=3, seed=0, max_evaluations=40)
@@ -378,6 +416,8 @@ def _same(a: FormResult, b: FormResult):
     dict(method="hlrf", max_iterations=30),
     dict(method="ihlrf", fd_scheme="central", max_evaluations=45),
     dict(method="ihlrf", multistart=2, seed=7, line_search_points=3),
+    dict(method="ihlrf", fd_scheme="central", speculative=True),
+    dict(method="ihlrf", speculative=True, max_evaluations=40),
 ])
 def test_form_batch_equals_separate_calls(options):
     K = len(SHIFTS)
