@@ -22,8 +22,23 @@ longer straddle the kinks; measured over 40 designs, steps of 0.02 to 0.25 give 
 reliabilities, 0.1 converges most often); the limit-state tolerance ``5e-4 * delta_u``,
 about the noise level of ``delta`` (so ``beta`` is uncertain by about 0.01)
 (``g_scale = delta_u``: ``G(0)`` is close to zero for designs near 50 % reliability);
-``stationarity_tol = 1e-3`` (relative error of ``|beta|`` about ``1e-3``); ``step_tol =
-1e-3``; and ``beta_max = 8`` (beyond it ``R`` is 0 or 1 to within ``6e-16``).
+``stationarity_tol = 3e-3``: ``1 - cos`` of the angle between ``u`` and the gradient,
+so the relative error of ``|beta|`` is about that much; many design points lie on a kink
+(two peaks of ``delta`` in time swap there), where the one-sided gradients differ and the
+misalignment does not fall much below ``1e-3`` however long one iterates: with ``1e-3``,
+10 of 45 random designs stalled there after 2-4 more iterations, while ``3e-3`` converges
+31 of them (the other 12 of the 45 lie beyond ``beta_max``, 1 stalls) and changes no
+reliability by more than ``7e-4``; ``step_tol = 1e-3``; ``beta_max = 7`` (beyond it ``R`` is 0 or 1 to within ``1.3e-12``, far below what any
+sampling check resolves; with 8, thin designs of the optimiser's populations whose
+``beta`` is about -6.5 to -7.3 wandered among kinks for 10-19 iterations, up to 242 model
+runs and 49 rounds, before failing anyway, and one such design sets the number of rounds of
+its whole batch); and
+``speculative = True``: a call of the model costs about 1 ms whatever its size plus
+about 0.05 ms per row, so a round saved is worth some 20 rows; the stencil therefore goes
+with each trial point near the limit state, which removes a round per iteration, and the
+last trial steps of a line search on the limit state share one call. The iterates are
+those of ``speculative=False`` (a row's value does not depend on its call); on Table 2's
+designs the median number of model runs is unchanged (23) and the calls drop from 78 to 62.
 """
 
 from __future__ import annotations
@@ -48,8 +63,8 @@ __all__ = ["ManipulatorLimitState", "design_reliability", "METHODS", "FORM_DEFAU
 METHODS = ("form", "mcs", "lhs", "is")
 #: FORM options used for the manipulator unless overridden (see the module docstring).
 FORM_DEFAULTS: dict[str, Any] = {
-    "fd_scheme": "central", "fd_step": 0.1, "tol": 5e-4, "stationarity_tol": 1e-3,
-    "step_tol": 1e-3, "beta_max": 8.0,
+    "fd_scheme": "central", "fd_step": 0.1, "tol": 5e-4, "stationarity_tol": 3e-3,
+    "step_tol": 1e-3, "beta_max": 7.0, "speculative": True,
 }
 #: default number of samples per design of the sampling methods (the paper's Table 2).
 DEFAULT_SAMPLES = {"mcs": 15000, "lhs": 15000, "is": 2000}
