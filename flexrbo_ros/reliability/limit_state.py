@@ -36,9 +36,10 @@ its whole batch); and
 ``speculative = True``: a call of the model costs about 1 ms whatever its size plus
 about 0.05 ms per row, so a round saved is worth some 20 rows; the stencil therefore goes
 with each trial point near the limit state, which removes a round per iteration, and the
-last trial steps of a line search on the limit state share one call. The iterates are
-those of ``speculative=False`` (a row's value does not depend on its call); on Table 2's
-designs the median number of model runs is unchanged (23) and the calls drop from 78 to 62.
+later backtracking trials of a line search share one call. Up to the second trial of a
+line search the iterates are those of ``speculative=False`` (a row's value does not
+depend on its call); on Table 2's designs the median number of model runs stays 22 and
+the calls drop from 69 to 55 (45 random designs: 290 to 229 calls, median runs 22).
 """
 
 from __future__ import annotations
