@@ -257,10 +257,12 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
             if trial and lam * dnorm <= opt.step_tol * max(1.0, unorm):
                 break  # shorter steps than step_tol cannot make progress
             n_try = min(opt.line_search_points, MAX_LINE_SEARCH - trial)
-            if opt.speculative and trial >= 2:
+            if opt.speculative and (trial >= 2 or on_surface):
                 # after two rejected trials (the second, from the quadratic model, is
-                # usually accepted): the next shorter ones (down to step_tol) together, up
-                # to SPECULATIVE_TRIALS per call (one round instead of one per trial)
+                # usually accepted), or from the start when polishing on the limit state
+                # (where full steps are mostly rejected): the next shorter trials (down to
+                # step_tol) together, up to SPECULATIVE_TRIALS per call (one round instead
+                # of one per trial)
                 floor = opt.step_tol * max(1.0, unorm)
                 to_floor = math.ceil(math.log(max(lam * dnorm / floor, 1.0)) / math.log(1 / ARMIJO_B)) + 1
                 n_try = min(MAX_LINE_SEARCH - trial, SPECULATIVE_TRIALS, max(1, to_floor))
@@ -637,12 +639,15 @@ def form(g: Callable[[np.ndarray], np.ndarray], dim: int, **options: Any) -> For
         iHLRF trial steps ``1, 1/2, 1/4, ...`` evaluated per call (default 1: fewest
         points; larger values: fewer calls).
     speculative
-        Evaluate each (single-point) line-search trial together with the gradient
-        stencil around it. When the trial is accepted, which is the rule on a nearly
-        linear limit state, the next iteration needs no call of its own: about half the
-        calls (rounds), the same iterates and results; a rejected trial wastes its
-        stencil (``dim`` or ``2 dim`` points, counted). Worth it when a call costs more
-        than its points (a vectorised or remote ``g``); default False (fewest points).
+        Fewer calls (rounds) for a few more points. Near the limit state (``|g| <=
+        SPECULATE_BELOW * scale``) each line-search trial point goes with the gradient
+        stencil around it: when the trial is accepted, the rule on a nearly linear limit
+        state, the next iteration needs no call of its own (same iterates); a rejected
+        trial wastes its stencil (``dim`` or ``2 dim`` points, counted). Later
+        backtracking trials (after two rejected ones, or all of them when polishing on
+        the limit state) are evaluated up to :data:`SPECULATIVE_TRIALS` per call, halving
+        the step each time. Worth it when a call costs more than its points (a
+        vectorised or remote ``g``); default False (fewest points).
 
     Returns
     -------

@@ -36,10 +36,13 @@ its whole batch); and
 ``speculative = True``: a call of the model costs about 1 ms whatever its size plus
 about 0.05 ms per row, so a round saved is worth some 20 rows; the stencil therefore goes
 with each trial point near the limit state, which removes a round per iteration, and the
-later backtracking trials of a line search share one call. Up to the second trial of a
-line search the iterates are those of ``speculative=False`` (a row's value does not
-depend on its call); on Table 2's designs the median number of model runs stays 22 and
-the calls drop from 69 to 55 (45 random designs: 290 to 229 calls, median runs 22).
+later backtracking trials of a line search (all of them when polishing on the limit
+state, where full steps are mostly rejected) share one call. Off the limit state and up
+to the second trial the iterates are those of ``speculative=False`` (a row's value does
+not depend on its call); on Table 2's designs the median number of model runs stays 22
+and the calls drop from 69 to 52 (45 random designs: 290 to 221 calls, median runs 22;
+the 16 half-populations of ``bench/bench_ros.py``: the rounds, set by each batch's slowest
+design, from 202 to 175).
 """
 
 from __future__ import annotations
