@@ -8,10 +8,12 @@ import numpy as np
 
 
 def best_of(f, repeat=3):
-    """(fastest wall time [s] of ``repeat`` calls of ``f``, the last result)."""
+    """(fastest wall time [s] of ``repeat`` calls of ``f``, the result of that call)."""
     best, out = np.inf, None
     for _ in range(repeat):
         t = time.perf_counter()
-        out = f()
-        best = min(best, time.perf_counter() - t)
+        res = f()
+        dt = time.perf_counter() - t
+        if dt < best:
+            best, out = dt, res
     return best, out

@@ -61,26 +61,23 @@ def main() -> int:
     # 3. FORM for 45 designs: batched against separate calls, side by side
     rng = np.random.default_rng(0)
     pop = DESIGN_LOWER + (DESIGN_UPPER - DESIGN_LOWER) * rng.random((POPULATION, 3))
-    lss: dict[str, list] = {"batched": [], "separate": []}
-
-    def batched():
+    def batched():  # (results, the limit states): model time and calls of the same run
         ls = ManipulatorLimitState(pop, params)
-        lss["batched"] = [ls]
-        return design_reliability(pop, params, limit_state=ls)
+        return design_reliability(pop, params, limit_state=ls), [ls]
 
     def separate():
-        lss["separate"] = [ManipulatorLimitState(x, params) for x in pop]
-        return [design_reliability(x, params, limit_state=ls)[0] for x, ls in zip(pop, lss["separate"])]
+        lss = [ManipulatorLimitState(x, params) for x in pop]
+        return [design_reliability(x, params, limit_state=ls)[0] for x, ls in zip(pop, lss)], lss
 
-    t_batch, batch = best_of(batched, args.repeat)
-    m_batch = sum(ls.model_seconds for ls in lss["batched"])
-    t_sep, sep = best_of(separate, args.repeat)
-    m_sep = sum(ls.model_seconds for ls in lss["separate"])
+    t_batch, (batch, ls_b) = best_of(batched, args.repeat)
+    m_batch = sum(ls.model_seconds for ls in ls_b)
+    t_sep, (sep, ls_s) = best_of(separate, args.repeat)
+    m_sep = sum(ls.model_seconds for ls in ls_s)
     ratio = t_sep / t_batch
     d_r = max(abs(a.reliability - b.reliability) for a, b in zip(batch, sep))
-    runs_b = lss["batched"][0].evaluations
-    calls_b = lss["batched"][0].calls
-    calls_s = sum(ls.calls for ls in lss["separate"])
+    runs_b = ls_b[0].evaluations
+    calls_b = ls_b[0].calls
+    calls_s = sum(ls.calls for ls in ls_s)
     ok &= line(f"FORM, {POPULATION} designs: 45 separate calls / 1 batched", f"{ratio:.1f}x", ">= 10x", ratio >= 10.0,
                f"batched {t_batch:.3f} s, separate {t_sep:.3f} s; max |R_batched - R_separate| = {d_r:.1e}")
     print(f"{'  of which in the model':52s} {m_sep / m_batch:>13.1f}x   batched: {m_batch:.3f} s in {calls_b} calls "
