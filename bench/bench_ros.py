@@ -17,7 +17,9 @@ them alike; per population the fastest of the repeats counts (the least disturbe
 other load), and the medians over the populations are compared. The service answers are checked against the in-process
 ones (bitwise equal, whatever the split).
 
-Usage: ``.venv/bin/python bench/bench_ros.py [--populations N] [--repeat R]``
+Usage: ``.venv/bin/python bench/bench_ros.py [--populations N] [--repeat R] [--population K]``
+(``--population``: designs per generation, 45 by default; larger generations show how the
+speed-up grows when the per-call costs weigh less)
 """
 
 from __future__ import annotations
@@ -31,11 +33,11 @@ import time
 
 import numpy as np
 
-POPULATION = 45
+POPULATION = 45  #: the paper's population size, for which the targets are set
 
 
-def recorded_populations(n: int, generations: int = 40) -> list[np.ndarray]:
-    """``n`` populations of an in-process II-d run (45 designs each), evenly spread."""
+def recorded_populations(n: int, generations: int = 40, population: int = POPULATION) -> list[np.ndarray]:
+    """``n`` populations of an in-process II-d run (``population`` designs each), evenly spread."""
     from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
     from flexrbo_ros.optimisation.evaluation import InProcessEvaluator
     from flexrbo_ros.optimisation.problems import problem_spec
@@ -48,8 +50,8 @@ def recorded_populations(n: int, generations: int = 40) -> list[np.ndarray]:
         seen.append(np.array(X))
         return ev(X)
 
-    optimise(spec, evaluator=record, settings=OptimiserSettings(population=POPULATION, generations=generations))
-    full = [X for X in seen if len(X) == POPULATION]
+    optimise(spec, evaluator=record, settings=OptimiserSettings(population=population, generations=generations))
+    full = [X for X in seen if len(X) == population]
     idx = np.linspace(0, len(full) - 1, n).round().astype(int)
     return [full[i] for i in idx]
 
@@ -58,6 +60,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--populations", type=int, default=8)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--population", type=int, default=POPULATION,
+                    help=f"designs per generation (default {POPULATION}, the paper's; the targets are set for it)")
     args = ap.parse_args()
 
     from flexrbo_ros.cli.up import Suite, free_domain_id
@@ -76,7 +80,7 @@ def main() -> int:
     from flexrbo_ros.nodes.optimiser_node import PoolSettings, RemoteEvaluator, ServerPool
 
     spec = problem_spec("II-d")
-    pops = recorded_populations(args.populations)
+    pops = recorded_populations(args.populations, population=args.population)
     local = InProcessEvaluator(spec)
 
     suite = Suite(2, simulator=False, optimiser=False)
@@ -125,7 +129,7 @@ def main() -> int:
     med = {k: statistics.median(v) for k, v in times.items()}
     overhead = med["one"] / med["local"]
     speedup = med["one"] / med["two"]
-    print(f"bench_ros: II-d, {len(pops)} recorded populations of {POPULATION} designs, best of {args.repeat} "
+    print(f"bench_ros: II-d, {len(pops)} recorded populations of {args.population} designs, best of {args.repeat} "
           f"runs each, ROS domain {domain} (localhost), {os.cpu_count()} cores")
     print(f"  in-process evaluator        {med['local'] * 1e3:8.1f} ms per generation")
     print(f"  EvaluateDesigns, 1 worker   {med['one'] * 1e3:8.1f} ms per generation   "
