@@ -10,6 +10,9 @@ and need a FORM analysis for nearly every design).
    one reliability worker (the optimiser node's :class:`RemoteEvaluator`).
    Target: under 1.3x.
 2. The same populations split between 2 workers against 1 worker. Target: >= 1.6x.
+   Printed beside it: the in-process time of the slower of the two halves, whose ratio
+   to the whole is what the split itself allows (each half pays its own FORM rounds,
+   set by its slowest design), before DDS and the sharing of two cores.
 
 The three variants run in turn on each population (two workers stay up; the one-worker
 variant addresses only the first), so that a change of load on this shared machine hits
@@ -78,6 +81,7 @@ def main() -> int:
     from rclpy.node import Node
 
     from flexrbo_ros.nodes.optimiser_node import PoolSettings, RemoteEvaluator, ServerPool
+    from flexrbo_ros.nodes.work_split import balanced_chunks
 
     spec = problem_spec("II-d")
     pops = recorded_populations(args.populations, population=args.population)
@@ -98,6 +102,8 @@ def main() -> int:
             if time.monotonic() > deadline:
                 raise RuntimeError("the two workers were not discovered within 30 s")
             time.sleep(0.1)
+        halves = balanced_chunks(args.population, 2)  # the split of the two-worker call
+
         variants = {
             "local": local,
             "one": RemoteEvaluator(pool1, spec, EvaluationSettings(), n_chunks=1),
@@ -105,17 +111,23 @@ def main() -> int:
         }
         for f in variants.values():  # warm-up: imports and caches in every process
             f(pops[0])
-        times = {k: [] for k in variants}
+        times = {k: [] for k in (*variants, "half")}
         equal = True
         for X in pops:
-            per = {k: [] for k in variants}
+            per = {k: [] for k in (*variants, "half")}
             answers = {}
             for _ in range(args.repeat):
                 for k, f in variants.items():
                     t = time.perf_counter()
                     answers[k] = f(X)
                     per[k].append(time.perf_counter() - t)
-            for k in variants:  # the fastest of the repeats: least disturbed by other load
+                slowest = 0.0
+                for lo, hi in halves:
+                    t = time.perf_counter()
+                    local(X[lo:hi])
+                    slowest = max(slowest, time.perf_counter() - t)
+                per["half"].append(slowest)
+            for k in per:  # the fastest of the repeats: least disturbed by other load
                 times[k].append(min(per[k]))
             for k in ("one", "two"):
                 for q in ("actuator_power", "reliability", "reliability_evaluations", "reliability_skipped"):
@@ -136,6 +148,8 @@ def main() -> int:
           f"overhead {overhead:.3f}x (target < 1.3x)")
     print(f"  EvaluateDesigns, 2 workers  {med['two'] * 1e3:8.1f} ms per generation   "
           f"speed-up {speedup:.2f}x over 1 worker (target >= 1.6x)")
+    print(f"  in-process, the slower half     {med['half'] * 1e3:8.1f} ms per generation   "
+          f"{med['local'] / med['half']:.2f}x: the split's own ceiling (no DDS, no second process)")
     print("  per population [ms] (local / 1 worker / 2 workers): "
           + ", ".join(f"{a * 1e3:.0f}/{b * 1e3:.0f}/{c * 1e3:.0f}"
                       for a, b, c in zip(times["local"], times["one"], times["two"])))
