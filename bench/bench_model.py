@@ -72,8 +72,12 @@ def solve_ivp_loop(params, u, nonlinear):
 
 
 def main() -> int:
+    from flexrbo_ros.model import parallel
+
     params = ManipulatorParameters()
     ok = True
+    print(f"model threads: {parallel.default_threads()} for the batched calls (FLEXRBO_THREADS to change); "
+          "the solve_ivp loop runs in one")
     for fidelity, n, target_s, target_ratio in (("linear", 15000, 1.0, 100.0), ("nonlinear", 100, 10.0, 10.0)):
         u = standard_normal_samples(n, 3, seed=1)
         t_batch, delta = best_of(lambda: tip_vibration(DESIGN, params, u, fidelity=fidelity), 3 if fidelity == "linear" else 1)

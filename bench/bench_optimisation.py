@@ -69,6 +69,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args(argv)
     settings = OptimiserSettings(population=args.population, generations=args.generations, seed=args.seed)
+    from flexrbo_ros.model import parallel
+
+    print(f"model threads: {parallel.default_threads()} (FLEXRBO_THREADS to change)")
 
     res, wall, tim = run("I-b", settings, 0.0)
     report(f"I-b R(l)=0 ({args.population} x {args.generations}, no reliability)", res, wall, tim)

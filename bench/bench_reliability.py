@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from _timing import best_of  # bench/ is on sys.path when run as a script
+from flexrbo_ros.model import parallel
 from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, ManipulatorParameters
 from flexrbo_ros.reliability import ManipulatorLimitState, design_reliability
@@ -41,6 +42,7 @@ def main() -> int:
     args = ap.parse_args()
     params = ManipulatorParameters()
     ok = True
+    print(f"model threads: {parallel.default_threads()} (flexrbo_ros.model.parallel; FLEXRBO_THREADS to change)")
 
     # warm-up (imports, caches)
     design_reliability(DESIGN, params)
@@ -83,6 +85,14 @@ def main() -> int:
     print(f"{'  of which in the model':52s} {m_sep / m_batch:>13.1f}x   batched: {m_batch:.3f} s in {calls_b} calls "
           f"({runs_b} runs, {m_batch / runs_b * 1e3:.3f} ms/run); separate: {m_sep:.3f} s in {calls_s} calls "
           f"({m_sep / calls_s * 1e3:.2f} ms/call); engine overhead {t_batch - m_batch:.3f} s / {t_sep - m_sep:.3f} s")
+    threads = parallel.default_threads()
+    if threads > 1:  # what batching gains without the threads it can use
+        parallel.set_threads(1)
+        t_b1, _ = best_of(batched, args.repeat)
+        t_s1, _ = best_of(separate, args.repeat)
+        parallel.set_threads(None)
+        print(f"{'  the same in one thread':52s} {t_s1 / t_b1:>13.1f}x   batched {t_b1:.3f} s, separate {t_s1:.3f} s "
+              f"(separate calls are too small to be cut among threads)")
     return 0 if ok else 1
 
 

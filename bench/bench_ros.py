@@ -85,6 +85,11 @@ def main() -> int:
 
     spec = problem_spec("II-d")
     pops = recorded_populations(args.populations, population=args.population)
+    # like with like: the in-process evaluator in one thread, as each worker runs
+    # (reliability_node model_threads=1); the overhead is then the services' own
+    from flexrbo_ros.model import parallel
+
+    parallel.set_threads(1)
     local = InProcessEvaluator(spec)
 
     suite = Suite(2, simulator=False, optimiser=False)

@@ -46,6 +46,7 @@
     max_designs: 5000       # per EvaluateDesigns request
     max_total_samples: 5000000  # designs x samples per request
     max_concurrent: 2       # evaluations computed at the same time
+    model_threads: 1        # threads of a large model call (workers share the cores)
 
 /flexrbo/optimiser:
   ros__parameters:

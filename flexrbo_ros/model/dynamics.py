@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import manoeuvre as mv
+from . import parallel
 from .fem import Matrices, assemble
 from .linear_response import LinearResponse
 from .modal import Modes, modal_damping_ratios, modes
@@ -65,31 +66,44 @@ def tip_vibration(
     uncertainty: str = "lumped",
     fidelity: str = "linear",
     chunk: int = 4096,
+    threads: int | None = None,
     **options,
 ) -> np.ndarray:
     """delta = max |u_tip(t)| [m] over the D8 window, for N rows of (design, u): (N,).
 
     ``fidelity="linear"`` solves the linearised model exactly by modal superposition;
     ``"nonlinear"`` integrates Eq. 9 (see :mod:`.nonlinear_response`); ``options`` go to
-    the peak search or the integrator.
+    the peak search or the integrator. Rows are evaluated in blocks of at most ``chunk``
+    (256 for the nonlinear model, whose histories are kept), in ``threads`` threads when
+    there are several (default :func:`.parallel.default_threads`). The linear model's
+    rows do not depend on their blocks, so a large call is cut into one block per thread;
+    the nonlinear blocks are the same whatever the threads (its integrator's convergence
+    test spans a block). Either way the threads never change a value.
     """
     _check_fidelity(fidelity)
+    threads = parallel.default_threads() if threads is None else threads
     designs = np.atleast_2d(np.asarray(designs, float))
     N = designs.shape[0] if u is None else max(designs.shape[0], np.shape(u)[0])
     designs = np.broadcast_to(designs, (N, 3))
+    u = None if u is None else np.asarray(u)
     t0, t1 = mv.window(params.manoeuvre)
     out = np.empty(N)
     if fidelity == "nonlinear":
         from .nonlinear_response import integrate
 
-        step = min(chunk, NONLINEAR_CHUNK)  # the histories are kept: bound the memory
-        for lo in range(0, N, step):
-            sl = slice(lo, min(N, lo + step))
-            sysm = build_system(designs[sl], params, None if u is None else np.asarray(u)[sl], uncertainty)
+        def run(sl: slice) -> None:
+            sysm = build_system(designs[sl], params, None if u is None else u[sl], uncertainty)
             out[sl] = integrate(sysm, **options).peak_abs_tip(t0, t1)[0]
+
+        # fixed blocks whatever the threads: the integrator's convergence test spans its
+        # block, so a row's last digits depend on the block it is in
+        step = min(chunk, NONLINEAR_CHUNK)
+        parallel.run_blocks(run, [slice(lo, min(N, lo + step)) for lo in range(0, N, step)], threads)
         return out
-    for lo in range(0, N, chunk):
-        sl = slice(lo, min(N, lo + chunk))
-        sysm = build_system(designs[sl], params, None if u is None else np.asarray(u)[sl], uncertainty)
+
+    def run(sl: slice) -> None:  # noqa: F811 - the linear model's block
+        sysm = build_system(designs[sl], params, None if u is None else u[sl], uncertainty)
         out[sl] = linear_response(sysm).peak_abs_tip(t0, t1, **options)[0]
+
+    parallel.run_blocks(run, parallel.blocks(N, threads, chunk), threads)
     return out

@@ -21,9 +21,10 @@ condition, which wakes the executor to resume the awaiting coroutine.
 Parameters (declared with descriptors; the request fields that are empty or 0 take
 these): ``method``, ``samples``, ``seed``, ``fidelity``, ``uncertainty``,
 ``sigma_samples``, ``sigma_seed``; limits ``max_samples``, ``max_designs``,
-``max_total_samples``; read-only ``max_concurrent``, ``model_file`` (YAML of model
-parameters, as ``--params``) and ``model_overrides`` (``group.name=value`` strings, as
-``--set``).
+``max_total_samples``; read-only ``max_concurrent``, ``model_threads`` (threads of a
+large model call, default 1: workers usually share the machine's cores), ``model_file``
+(YAML of model parameters, as ``--params``) and ``model_overrides`` (``group.name=value``
+strings, as ``--set``).
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from flexrbo_interfaces.msg import Objectives
+from flexrbo_ros.model import parallel
 from flexrbo_interfaces.srv import EvaluateDesigns, EvaluateReliability
 
 from . import backend
@@ -75,6 +77,10 @@ class ReliabilityNode(Node):
         declare(self, "max_total_samples", d.max_total_samples, "most designs x samples in one request", lo=2)
         self.max_concurrent = declare(self, "max_concurrent", 2, "evaluations computed at the same time "
                                       "(threads); more requests wait, refusals never do", read_only=True, lo=1, hi=64)
+        self.model_threads = declare(self, "model_threads", 1, "threads of each large model call of this process "
+                                     "(1: several workers share the cores; raise it for a lone worker)",
+                                     read_only=True, lo=1, hi=256)
+        parallel.set_threads(self.model_threads)
         model_file = declare(self, "model_file", "", "YAML file of model parameters (as --params); empty: defaults",
                              read_only=True)
         declare(self, "model_overrides", [], "model parameter overrides group.name=value (as --set)",
