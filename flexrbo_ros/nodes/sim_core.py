@@ -17,6 +17,12 @@ seconds of simulation time; after the timeout the command falls back to zero.
 With ``random_parameters`` each run draws the uncertain inputs ``u`` (D9/D10) from
 ``numpy.random.default_rng([seed, run])``: reproducible per run, independent across runs.
 
+Without random inputs and without torque commands every run is the same (same design,
+same start from rest, same torque), so with ``reuse_runs`` (default) the states of the
+first such run are kept and later runs replay them instead of integrating again: the
+same bits at a fraction of the CPU (a run at 1 ms steps integrates at ~19 % of a core).
+A torque command during a replay switches the rest of that run back to integration.
+
 No rclpy here: :mod:`.simulator_node` calls :meth:`SimulatorCore.advance` from a timer and
 publishes the :class:`Sample` objects it returns.
 """
@@ -129,6 +135,7 @@ class SimulatorSettings:
     seed: int = 0
     uncertainty: str = "lumped"
     torque_timeout: float = 0.5  #: [s] of simulation time
+    reuse_runs: bool = True  #: replay the states of an identical earlier run (see the module docstring)
 
     def validate(self) -> None:
         run_grid(self.params, self.dt)
@@ -153,6 +160,9 @@ class SimulatorCore:
         self._offset = 0.0
         self._command: tuple[float, float] | None = None  # (torque, sim time received)
         self._first_pending = True
+        self._kept: tuple[tuple, np.ndarray, np.ndarray] | None = None  # (key, q (n+1, 1, d), v)
+        self._replay: tuple[np.ndarray, np.ndarray] | None = None
+        self._record: tuple[list, list] | None = None
         self.start_run()
 
     # -- configuration --------------------------------------------------------------
@@ -185,6 +195,14 @@ class SimulatorCore:
         self.q, self.v = self.integrator.zeros()
         self.step_index = 0
         self._last_tau = 0.0
+        # an identical earlier run (mean inputs, same design, parameters and grid): replay it
+        key = (tuple(design[0]), id(s.params), s.uncertainty, n, dt) if (u is None and s.reuse_runs) else None
+        self._run_key = key
+        self._replay = self._record = None
+        if key is not None and self._kept is not None and self._kept[0] == key:
+            self._replay = (self._kept[1], self._kept[2])
+        elif key is not None:
+            self._record = ([self.q], [self.v])
         self.run = RunInfo(self.run_count, u, names, physical, n, dt, float(t[-1]))
         self.run_count += 1
         self._first_pending = True
@@ -251,7 +269,20 @@ class SimulatorCore:
         cmd = self.command_torque()
         if cmd is not None:
             tau = tau + cmd
-        self.q, self.v = self.integrator.step(self.q, self.v, np.array([tau]))
+            self._replay = self._record = None  # this run is no longer the standard one
+        if self._replay is not None and k < run.steps:
+            self.q, self.v = self._replay[0][k + 1], self._replay[1][k + 1]
+        else:
+            self.q, self.v = self.integrator.step(self.q, self.v, np.array([tau]))
+            if self._record is not None and k < run.steps:
+                self._record[0].append(self.q)
+                self._record[1].append(self.v)
+                if k + 1 == run.steps:  # a whole standard run: keep it
+                    qs, vs = np.stack(self._record[0]), np.stack(self._record[1])
+                    qs.setflags(write=False)
+                    vs.setflags(write=False)
+                    self._kept = (self._run_key, qs, vs)
+                    self._record = None
         self._last_tau = tau
         self.step_index = k + 1
         self.sim_time += run.dt

@@ -72,6 +72,30 @@ def test_torque_command_adds_and_times_out():
         core.command(float("nan"))
 
 
+def test_replayed_runs_and_a_command_during_one_equal_plain_integration():
+    """Runs without random inputs repeat the first one's states (reuse_runs); a torque
+    command in a replayed run, and a change of design, go back to integrating."""
+    base = dict(params=SHORT, design=Design(*DESIGN), dt=1e-3, publish_every=5)
+    fields = ("run", "time_from_start", "hub_angle", "hub_rate", "torque", "tip_deflection", "tip_rate")
+
+    def script(core):
+        out = core.advance(0.62)  # runs 0 and 1 and the start of 2
+        core.command(0.05)  # during run 2: a replay leaves the standard run
+        out += core.advance(0.2)
+        core.settings.design = Design(3e-5, 0.0025, 0.029)  # applies from the next run
+        out += core.advance(0.6)
+        return [tuple(getattr(x, f) for f in fields) for x in out]
+
+    reused, plain = SimulatorCore(SimulatorSettings(**base)), SimulatorCore(SimulatorSettings(**base, reuse_runs=False))
+    got, ref = script(reused), script(plain)
+    assert got == ref  # bitwise, every published field
+    assert {r[0] for r in got} >= {0, 1, 2, 3, 4}
+    by_run = {k: {r[1]: r[5] for r in got if r[0] == k} for k in (1, 2)}
+    common = sorted(set(by_run[1]) & set(by_run[2]))
+    assert by_run[1][common[0]] == by_run[2][common[0]]  # run 2 starts as the standard run ...
+    assert any(by_run[1][t] != by_run[2][t] for t in common)  # ... and the command changed it
+
+
 def test_link_points_end_at_the_tip():
     s = SimulatorSettings(params=SHORT, dt=1e-3)
     core = SimulatorCore(s)
