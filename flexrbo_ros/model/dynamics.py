@@ -75,10 +75,10 @@ def tip_vibration(
     ``"nonlinear"`` integrates Eq. 9 (see :mod:`.nonlinear_response`); ``options`` go to
     the peak search or the integrator. Rows are evaluated in blocks of at most ``chunk``
     (256 for the nonlinear model, whose histories are kept), in ``threads`` threads when
-    there are several (default :func:`.parallel.default_threads`). The linear model's
-    rows do not depend on their blocks, so a large call is cut into one block per thread;
-    the nonlinear blocks are the same whatever the threads (its integrator's convergence
-    test spans a block). Either way the threads never change a value.
+    there are several (default :func:`.parallel.default_threads`). A row's value does not
+    depend on the other rows of its block (each sample of the nonlinear integrator sweeps
+    to its own tolerance), so a large call is cut into one block per thread and the
+    threads never change a value.
     """
     _check_fidelity(fidelity)
     threads = parallel.default_threads() if threads is None else threads
@@ -95,10 +95,7 @@ def tip_vibration(
             sysm = build_system(designs[sl], params, None if u is None else u[sl], uncertainty)
             out[sl] = integrate(sysm, **options).peak_abs_tip(t0, t1)[0]
 
-        # fixed blocks whatever the threads: the integrator's convergence test spans its
-        # block, so a row's last digits depend on the block it is in
-        step = min(chunk, NONLINEAR_CHUNK)
-        parallel.run_blocks(run, [slice(lo, min(N, lo + step)) for lo in range(0, N, step)], threads)
+        parallel.run_blocks(run, parallel.blocks(N, threads, min(chunk, NONLINEAR_CHUNK)), threads)
         return out
 
     def run(sl: slice) -> None:  # noqa: F811 - the linear model's block

@@ -9,7 +9,9 @@ conserving for the undamped linear part, so the stiff high modes neither blow up
 get damped). Each step solves for the velocity increment ``dv`` with a *fixed* matrix
 ``A = M0 + dt/2 C + dt^2/4 K`` inverted once per sample, iterating the small nonlinear
 terms (their relative size is ``phi'^2 / omega_1^2`` ~ 1e-5, so two or three sweeps reach
-round-off). One step is a handful of batched (S, d) operations: no per-sample loop.
+round-off), each sample until its own increment settles, so that a sample's result does
+not depend on the samples integrated with it. One step is a handful of batched (S, d)
+operations: no per-sample loop.
 """
 
 from __future__ import annotations
@@ -99,7 +101,10 @@ class MidpointIntegrator:
         dv = np.einsum("sij,sj->si", self._Ainv, base)
         self.sweeps = 0
         if self.nonlinear:
-            scale = np.max(np.abs(dv)) + np.max(np.abs(v)) * 1e-9 + 1e-300
+            # each sample sweeps until its own increment settles (its own scale): a
+            # sample's result does not depend on the others integrated with it
+            scale = np.max(np.abs(dv), axis=1) + np.max(np.abs(v), axis=1) * 1e-9 + 1e-300
+            active = np.ones(len(dv), dtype=bool)
             for sweep in range(self.max_sweeps):
                 qm = qh + 0.25 * dt * dv
                 vm = v + 0.5 * dv
@@ -107,10 +112,11 @@ class MidpointIntegrator:
                 rhs = base - dt * h
                 rhs[:, 0] -= dm * dv[:, 0]
                 new = np.einsum("sij,sj->si", self._Ainv, rhs)
-                change = np.max(np.abs(new - dv))
-                dv = new
+                change = np.max(np.abs(new - dv), axis=1)
+                dv = np.where(active[:, None], new, dv)
                 self.sweeps = sweep + 1
-                if change <= self.tol * scale:
+                active &= change > self.tol * scale
+                if not active.any():
                     break
         return q + dt * (v + 0.5 * dv), v + dv
 

@@ -113,11 +113,13 @@ def test_damped_integration_matches_the_exact_damped_modal_solution(damping):
     assert np.all(np.max(np.abs(ref[:, late]), axis=1) < np.max(np.abs(undamped[:, late]), axis=1))
 
 
-def test_delta_of_a_sample_does_not_depend_on_the_rest_of_the_batch():
-    """A service answering one design must give what a population call gives for it."""
+@pytest.mark.parametrize("fidelity, n", [("linear", 30), ("nonlinear", 8)])
+def test_delta_of_a_sample_does_not_depend_on_the_rest_of_the_batch(fidelity, n):
+    """A service answering one design must give what a population call gives for it
+    (and a population split among workers what it gives in one process)."""
     rng = np.random.default_rng(5)
-    designs = np.column_stack([rng.uniform(5e-6, 5e-5, 30), rng.uniform(1e-3, 3e-3, 30), rng.uniform(0.025, 0.03, 30)])
-    u = standard_normal_samples(30, 3, seed=2)
-    together = tip_vibration(designs, PARAMS, u)
-    alone = np.array([tip_vibration(designs[i : i + 1], PARAMS, u[i : i + 1])[0] for i in range(30)])
+    designs = np.column_stack([rng.uniform(5e-6, 5e-5, n), rng.uniform(1e-3, 3e-3, n), rng.uniform(0.025, 0.03, n)])
+    u = standard_normal_samples(n, 3, seed=2)
+    together = tip_vibration(designs, PARAMS, u, fidelity=fidelity)
+    alone = np.array([tip_vibration(designs[i : i + 1], PARAMS, u[i : i + 1], fidelity=fidelity)[0] for i in range(n)])
     np.testing.assert_array_equal(together, alone)

@@ -60,10 +60,13 @@ def test_linear_tip_vibration_is_the_same_bits_in_one_thread_or_several():
     np.testing.assert_array_equal(tip_vibration(designs, PARAMS, u, threads=2, chunk=100), one)
 
 
-def test_nonlinear_blocks_do_not_depend_on_the_threads():
-    designs, u = _rows(24, seed=4)  # three blocks of 8 rows: a cheap stand-in for 256
-    one = tip_vibration(designs, PARAMS, u, fidelity="nonlinear", chunk=8, threads=1)
-    np.testing.assert_array_equal(tip_vibration(designs, PARAMS, u, fidelity="nonlinear", chunk=8, threads=3), one)
+def test_nonlinear_tip_vibration_is_the_same_bits_in_one_thread_or_several(monkeypatch):
+    monkeypatch.setattr(parallel, "MIN_ROWS_PER_THREAD", 4)  # a few rows in several blocks
+    designs, u = _rows(24, seed=4)
+    one = tip_vibration(designs, PARAMS, u, fidelity="nonlinear", threads=1)
+    assert len(parallel.blocks(24, 3, 256)) == 3
+    np.testing.assert_array_equal(tip_vibration(designs, PARAMS, u, fidelity="nonlinear", threads=3), one)
+    np.testing.assert_array_equal(tip_vibration(designs, PARAMS, u, fidelity="nonlinear", threads=2, chunk=5), one)
 
 
 def test_thread_settings_and_their_errors(monkeypatch):
