@@ -180,6 +180,45 @@ class LinearResponse:
                 out["phid"][r, cols] = np.einsum("qm,qm->q", hs, etad) + self.rigid_hub[r] * rgd
         return out
 
+    def hub_rate(self, t, *, block_elements: int = 250_000) -> np.ndarray:
+        """Hub angular rate ``phi'`` [rad/s] at shared times ``t`` (nt,) [s] >= 0: (S, nt).
+
+        The same closed form as :meth:`evaluate` with ``hub=True``, collapsed over the
+        modes per segment (``sum_m psi_hub,m eta'_m`` with the particular part summed first),
+        and nothing else computed; rows go in blocks of about ``block_elements``
+        values of ``(rows, nt, modes)``, so the work stays in cache and grows linearly
+        with S (the actuator power of a population needs only this)."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        S, m = self.omega.shape
+        out = np.empty((S, t.size))
+        seg_of = self._locate(t)
+        damped = bool(np.any(self.sigma))
+        step = max(1, int(block_elements // max(1, t.size * m)))
+        for lo in range(0, S, step):
+            rows = np.arange(lo, min(S, lo + step))
+            hs = self.hub_shape[rows]
+            sig, wd = self.sigma[rows], self.omega_d[rows]
+            for k, c in enumerate(self._coef):
+                cols = np.nonzero(seg_of == k)[0]
+                if not cols.size:
+                    continue
+                s = t[cols] - c.seg.t0
+                C, D = c.C[rows], c.D[rows]
+                hc = hs * (-sig * C + wd * D)  # psi_hub * C1, (R, m)
+                hd = hs * (-sig * D - wd * C)  # psi_hub * D1
+                arg = wd[:, :, None] * s  # (R, m, n)
+                term = hc[:, :, None] * np.cos(arg) + hd[:, :, None] * np.sin(arg)
+                if damped:
+                    term *= np.exp(-sig[:, :, None] * s)
+                rate = term.sum(axis=1) + np.sum(hs * c.B[rows], axis=1)[:, None]
+                if c.seg.amp:
+                    W = c.seg.freq
+                    hz = np.sum(hs * c.Z[rows], axis=1)  # (R,) complex
+                    rate += (1j * W * hz[:, None] * np.exp(1j * W * s)).imag
+                _, rgd = self._rigid(c, rows[:, None], s[None, :])
+                out[lo:lo + len(rows), cols] = rate + self.rigid_hub[rows, None] * rgd
+        return out
+
     def _tip_at(self, tt: np.ndarray, rows: np.ndarray, derivatives: bool = True) -> dict[str, np.ndarray]:
         """Exact tip u (and u', u'' if ``derivatives``) at per-sample times tt (R, k) of the
         samples ``rows`` (R,) (indices): each point takes its own segment's coefficients."""

@@ -94,8 +94,7 @@ def actuator_power(designs, params: ManipulatorParameters, system=None, response
     man = params.manoeuvre
     t = np.linspace(0.0, man.duration, POWER_POINTS)
     tau = mv.torque(man, t, system.torque_scale)
-    phid = response.evaluate(t, hub=True)["phid"]
-    return np.max(tau * phid, axis=1)
+    return np.max(tau * response.hub_rate(t), axis=1)
 
 
 def sigma_omega1(

@@ -123,3 +123,41 @@ def test_delta_of_a_sample_does_not_depend_on_the_rest_of_the_batch(fidelity, n)
     together = tip_vibration(designs, PARAMS, u, fidelity=fidelity)
     alone = np.array([tip_vibration(designs[i : i + 1], PARAMS, u[i : i + 1], fidelity=fidelity)[0] for i in range(n)])
     np.testing.assert_array_equal(together, alone)
+
+
+@pytest.mark.parametrize("damping", [{"damping.kind": "modal", "damping.zeta": 0.02},
+                                     {"damping.kind": "rayleigh", "damping.beta": 4e-5}])
+def test_closed_form_hub_rate_and_actuator_power_match_the_linearised_integration(damping):
+    # the actuator power's hub rate (LinearResponse.hub_rate) against an independent truth:
+    # the FE system integrated in time (linearised midpoint rule, second order in dt; with
+    # damping, because undamped kHz modes need dt ~ 1e-6 to be resolved)
+    from flexrbo_ros.model.objectives import actuator_power
+
+    params = PARAMS.override(damping)
+    system = build_system(DESIGNS, params)
+    exact = linear_response(system)
+    errors = []
+    for dt in (5e-4, 2.5e-4, 1.25e-4):
+        r = integrate(system, dt=dt, t_end=params.manoeuvre.duration, nonlinear=False)
+        rate = exact.hub_rate(r.t)
+        errors.append(np.max(np.abs(r.phid - rate)) / np.max(np.abs(rate)))
+    assert errors[-1] < 1e-3 and errors[2] < errors[1] < errors[0]
+    # f1 = max tau * phi' over the slew, from the integrated states at the finest step
+    tau = mv.torque(params.manoeuvre, r.t, system.torque_scale)
+    np.testing.assert_allclose(actuator_power(DESIGNS, params), np.max(tau * r.phid, axis=1), rtol=2e-3)
+
+
+@pytest.mark.parametrize("profile", ["cycloidal", "bang-bang"])
+def test_undamped_hub_rate_is_the_derivative_of_the_hub_angle(profile):
+    # undamped: the rate against a central difference of the closed-form hub angle (a
+    # separate formula: phi sums eta, the rate sums eta'), and against the general evaluator
+    params = PARAMS.override({"manoeuvre.profile": profile})
+    exact = linear_response(build_system(DESIGNS, params))
+    t = np.linspace(0.01, params.manoeuvre.duration + 0.2, 333)
+    h = 1e-7
+    fd = (exact.evaluate(t + h, hub=True)["phi"] - exact.evaluate(t - h, hub=True)["phi"]) / (2 * h)
+    rate = exact.hub_rate(t)
+    seg_ends = np.array([s.t0 for s in mv.segments(params.manoeuvre)])
+    away = np.min(np.abs(t[:, None] - seg_ends[None, :]), axis=1) > 10 * h  # phi'' jumps there
+    np.testing.assert_allclose(fd[:, away], rate[:, away], rtol=0, atol=1e-6 * np.max(np.abs(rate)))
+    np.testing.assert_allclose(rate, exact.evaluate(t, hub=True)["phid"], rtol=0, atol=1e-13)
