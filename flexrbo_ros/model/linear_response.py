@@ -289,8 +289,11 @@ class LinearResponse:
         2. Each bracket (two grid cells) is scanned with ``local_points`` exact evaluations
            (all modes), and the best point is polished by Newton steps on ``u' = 0``,
            kept inside its sub-cell. The window ends are candidates too.
-        The result is the exact local maximum to round-off; the tests compare it with a
-        brute-force scan of the exact response. Samples are processed in blocks of about
+        The response is exact; the maximum found is not always to round-off: the highest
+        FE modes ripple the crest (about 1e-5 relative), the polish may end on a crest
+        next to the highest one, and four Newton steps can leave a step of up to 3e-5 s (a
+        value error up to about 5e-9 m, |u"| dt^2 / 2). The tests bound the result against a brute-force
+        scan of the exact response (docs/model.md gives the measured agreement). Samples are processed in blocks of about
         ``grid_elements`` grid values (cache-sized: larger blocks are slower, not faster).
         """
         S = self.omega.shape[0]
