@@ -116,16 +116,19 @@ def main() -> int:
         }
         for f in variants.values():  # warm-up: imports and caches in every process
             f(pops[0])
-        times = {k: [] for k in (*variants, "half")}
+        keys = (*variants, "half", "one_server", "two_server")
+        times = {k: [] for k in keys}
         equal = True
         for X in pops:
-            per = {k: [] for k in (*variants, "half")}
+            per = {k: [] for k in keys}
             answers = {}
             for _ in range(args.repeat):
                 for k, f in variants.items():
                     t = time.perf_counter()
                     answers[k] = f(X)
                     per[k].append(time.perf_counter() - t)
+                    if k != "local":  # the slowest worker's own time from request to response
+                        per[k + "_server"].append(max(f.pool.last_report.server_s))
                 slowest = 0.0
                 for lo, hi in halves:
                     t = time.perf_counter()
@@ -155,6 +158,9 @@ def main() -> int:
           f"speed-up {speedup:.2f}x over 1 worker (target >= 1.6x)")
     print(f"  in-process, the slower half     {med['half'] * 1e3:8.1f} ms per generation   "
           f"{med['local'] / med['half']:.2f}x: the split's own ceiling (no DDS, no second process)")
+    print(f"  in the workers (their elapsed_s, the slower one) {med['one_server'] * 1e3:.1f} ms with 1, "
+          f"{med['two_server'] * 1e3:.1f} ms with 2 ({med['one_server'] / med['two_server']:.2f}x): "
+          f"the rest of each call is transport and waiting")
     print("  per population [ms] (local / 1 worker / 2 workers): "
           + ", ".join(f"{a * 1e3:.0f}/{b * 1e3:.0f}/{c * 1e3:.0f}"
                       for a, b, c in zip(times["local"], times["one"], times["two"])))

@@ -75,6 +75,9 @@ class BatchReport:
     elapsed_s: float
     answered_by: dict[str, int]
     events: list[str] = field(default_factory=list)
+    #: each used answer's own ``elapsed_s`` [s] (the server's time from request to
+    #: response): what the batch spent computing, apart from transport and waiting
+    server_s: list[float] = field(default_factory=list)
 
 
 class ServerPool:
@@ -147,6 +150,7 @@ class ServerPool:
                    slack=s.slack, min_wait=s.min_wait, prior_time_per_item=self.time_per_design)
         answers: queue.Queue = queue.Queue()
         futures: dict[int, tuple[Any, Any]] = {}
+        server_s: list[float] = []
 
         def send(a: Assignment) -> None:
             req = fill(EvaluateDesigns.Request(), {k: v for k, v in request.items() if k != "designs"})
@@ -187,8 +191,8 @@ class ServerPool:
                 elif len(res.objectives) != futures[token][2]:
                     for a in g.on_failure(token, f"{len(res.objectives)} answers for the chunk", now):
                         send(a)
-                else:
-                    g.on_result(token, [to_dict(o) for o in res.objectives], now)
+                elif g.on_result(token, [to_dict(o) for o in res.objectives], now):
+                    server_s.append(float(res.elapsed_s))
                 continue
             if now < next_check:
                 continue
@@ -222,7 +226,7 @@ class ServerPool:
                     client.remove_pending_request(fut)
                 except Exception:  # already answered in between
                     pass
-        report = BatchReport(K, time.monotonic() - t0, g.answered_by(), list(g.events))
+        report = BatchReport(K, time.monotonic() - t0, g.answered_by(), list(g.events), server_s)
         self.last_report = report
         if g.failed:
             raise BatchFailed(g.error)
