@@ -294,7 +294,8 @@ class RemoteEvaluator:
         rep = self.pool.last_report
         if self.log is not None and rep is not None:
             shares = ", ".join(f"{name.rsplit('/', 2)[-2]} {n}" for name, n in sorted(rep.answered_by.items()))
-            self.log(f"batch {self.batches}: {rep.designs} designs in {rep.elapsed_s:.3f} s ({shares})"
+            slowest = f", slowest worker {max(rep.server_s):.3f} s" if rep.server_s else ""
+            self.log(f"batch {self.batches}: {rep.designs} designs in {rep.elapsed_s:.3f} s ({shares}){slowest}"
                      + (f"; {'; '.join(rep.events)}" if rep.events else ""))
         return out
 

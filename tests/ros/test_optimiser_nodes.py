@@ -108,6 +108,9 @@ def test_two_workers_share_generations_and_losing_one_loses_nothing(ros_env, nod
     log = opt.output
     shares = re.findall(r"batch (\d+): 12 designs in [0-9.]+ s \(([^)]*)\)", log)
     assert any(who == "reliability_1 6, reliability_2 6" for _, who in shares), log  # generations split in two
+    # each batch reports its slowest worker's own time, which is within the batch's wall time
+    timed = re.findall(r"batch \d+: 12 designs in ([0-9.]+) s \([^)]*\), slowest worker ([0-9.]+) s", log)
+    assert len(timed) == len(shares) and all(0 < float(w) <= float(b) for b, w in timed), log
     assert any("slow on /flexrbo/reliability_2" in line or "reliability_2 failed" in line
                for line in opt.lines), log  # the lost share was sent again
     assert [f.generation for f in run.feedback] == list(range(1, GENS + 1))
