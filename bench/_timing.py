@@ -17,3 +17,13 @@ def best_of(f, repeat=3):
         if dt < best:
             best, out = dt, res
     return best, out
+
+
+def keep_freed_memory() -> str:
+    """Apply :func:`flexrbo_ros.allocator.keep_freed_memory`, as the nodes and the CLI do,
+    and say so (a line for the bench's header)."""
+    from flexrbo_ros.allocator import keep_freed_memory as keep
+
+    on = keep()
+    return ("allocator: freed memory kept for reuse (flexrbo_ros.allocator; FLEXRBO_KEEP_FREED_MEMORY=0 to compare)"
+            if on else "allocator: glibc defaults (flexrbo_ros.allocator not applied)")

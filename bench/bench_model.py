@@ -17,7 +17,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from _timing import best_of  # bench/ is on sys.path when run as a script
+from _timing import best_of, keep_freed_memory  # bench/ is on sys.path when run as a script
 from flexrbo_ros.model import manoeuvre as mv
 from flexrbo_ros.model.dynamics import build_system, tip_vibration
 from flexrbo_ros.model.parameters import ManipulatorParameters
@@ -73,6 +73,8 @@ def solve_ivp_loop(params, u, nonlinear):
 
 def main() -> int:
     from flexrbo_ros.model import parallel
+
+    print(keep_freed_memory())
 
     params = ManipulatorParameters()
     ok = True

@@ -35,6 +35,8 @@ except ImportError:  # pragma: no cover - depends on the environment
 
 import numpy as np
 
+from _timing import keep_freed_memory  # noqa: E402 - bench/ is on sys.path when run as a script
+
 from flexrbo_ros.model.parameters import ManipulatorParameters
 from flexrbo_ros.reliability import ManipulatorLimitState, design_reliability
 
@@ -107,6 +109,7 @@ def reference_beta(design, params, start) -> float:
 
 
 def main() -> int:
+    print(keep_freed_memory())
     params = ManipulatorParameters()
     design_reliability(DESIGNS[0], params)  # warm-up
     openturns_form(DESIGNS[0], params, "AbdoRackwitz", OUR_STEP)

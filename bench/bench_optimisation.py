@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from _timing import keep_freed_memory  # noqa: E402 - bench/ is on sys.path when run as a script
+
 from flexrbo_ros.model.parameters import ManipulatorParameters
 from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
 from flexrbo_ros.optimisation.evaluation import EvaluationSettings, InProcessEvaluator
@@ -68,6 +70,7 @@ def main(argv=None) -> int:
     ap.add_argument("--generations", type=int, default=100)
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args(argv)
+    print(keep_freed_memory())
     settings = OptimiserSettings(population=args.population, generations=args.generations, seed=args.seed)
     from flexrbo_ros.model import parallel
 

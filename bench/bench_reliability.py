@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from _timing import best_of  # bench/ is on sys.path when run as a script
+from _timing import best_of, keep_freed_memory  # bench/ is on sys.path when run as a script
 from flexrbo_ros.model import parallel
 from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, ManipulatorParameters
@@ -40,6 +40,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="best of N repeats (default 3)")
     args = ap.parse_args()
+    print(keep_freed_memory())
     params = ManipulatorParameters()
     ok = True
     print(f"model threads: {parallel.default_threads()} (flexrbo_ros.model.parallel; FLEXRBO_THREADS to change)")

@@ -36,6 +36,8 @@ import time
 
 import numpy as np
 
+from _timing import keep_freed_memory  # noqa: E402 - bench/ is on sys.path when run as a script
+
 POPULATION = 45  #: the paper's population size, for which the targets are set
 
 
@@ -66,6 +68,7 @@ def main() -> int:
     ap.add_argument("--population", type=int, default=POPULATION,
                     help=f"designs per generation (default {POPULATION}, the paper's; the targets are set for it)")
     args = ap.parse_args()
+    print(keep_freed_memory())  # the workers do the same (spin_node)
 
     from flexrbo_ros.cli.up import Suite, free_domain_id
     from flexrbo_ros.optimisation.evaluation import EvaluationSettings, InProcessEvaluator

@@ -18,6 +18,7 @@ import importlib.util
 import sys
 
 from flexrbo_ros import __version__
+from flexrbo_ros.allocator import keep_freed_memory
 
 #: subcommand -> (module, one-line help). Order is the order of ``--help``.
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -62,6 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    keep_freed_memory()  # the model's temporaries stay mapped between calls (see flexrbo_ros.allocator)
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "_module", None) is None:

@@ -31,6 +31,8 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, Si
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from flexrbo_ros.allocator import keep_freed_memory
+
 #: the namespace of the suite (REP 2001-style: one namespace per application)
 NAMESPACE = "/flexrbo"
 #: the service types the optimiser discovers reliability servers by
@@ -191,6 +193,7 @@ def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence
     the node cleanly (exit status 0). ``make_node`` may raise ``ValueError`` for bad
     parameters: the message is printed, exit status 2.
     """
+    keep_freed_memory()  # the model's temporaries stay mapped between requests (flexrbo_ros.allocator)
     argv = list(sys.argv if args is None else args)
     init(argv)
     node = None
