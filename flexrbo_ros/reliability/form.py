@@ -71,6 +71,11 @@ SPECULATE_BELOW = 0.1
 SPECULATIVE_TRIALS = 4
 #: |u| below this counts as the origin for the stationarity test.
 U_TINY = 1e-12
+#: ``projection``: only within this many ``tol * scale`` of the limit state ...
+PROJECTION_BELOW = 5.0
+#: ... and for a normal step no longer than this times max(1, |u|) (a stationary iterate
+#: that close to the limit state needs far less).
+PROJECTION_MAX = 0.05
 
 # status codes (see FormResult)
 CONVERGED, MAX_ITER, BUDGET, NONFINITE, LINE_SEARCH, ZERO_GRAD, STALLED, BEYOND = range(8)
@@ -93,6 +98,7 @@ class _Options:
     recentre: bool
     beta_max: float | None
     speculative: bool = False
+    projection: bool = False
 
 
 @dataclass
@@ -227,6 +233,38 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
                 f"convergence (|g|/|g(0)| = {abs(gu) / scale:.2e}, "
                 f"1 - |alpha.u|/|u| = {misalign:.2e})",
             )
+
+        # ---- stationary, just off the limit state, and the last step had to be shortened:
+        # step onto the linearised surface along the gradient alone. The HL-RF step would
+        # add a tangential part of about |u| sqrt(2 misalign), which on a kinked limit
+        # state is within the gradient's own error: the iterate zig-zags along the surface
+        # and the merit line search shortens every step, so |g| shrinks only slowly.
+        if (opt.projection and opt.method != "hlrf" and misalign <= opt.stationarity_tol and unorm > U_TINY
+                and lam_prev < 1.0 and abs(gu) <= PROJECTION_BELOW * opt.tol * scale):
+            step = -(gu / gnorm**2) * grad
+            if float(np.linalg.norm(step)) <= PROJECTION_MAX * max(1.0, unorm):
+                p_u = u + step
+                spec = None
+                if opt.speculative and not opt.recentre:
+                    spec, h_spec = _stencil(p_u, False, scheme, opt)
+                    pv = yield np.concatenate([p_u[None, :], spec], axis=0)
+                    if pv is None:  # over budget: the point alone
+                        spec = None
+                        pv = yield p_u[None, :]
+                else:
+                    pv = yield p_u[None, :]
+                if pv is None:
+                    return refused(1)
+                out.evaluations += len(pv)
+                out.calls += 1
+                g_p = float(pv[0])
+                if math.isfinite(g_p) and abs(g_p) < abs(gu):
+                    u, gu = p_u, g_p
+                    if spec is not None:
+                        ahead = (scheme, h_spec, pv[1:])
+                    continue
+                # |g| did not fall: the limit state is not linear even at this scale; the
+                # HL-RF line search below takes over from the same point
 
         # ---- HL-RF point
         u_hl = ((float(grad @ u) - gu) / gnorm**2) * grad
@@ -439,7 +477,8 @@ def _run_problem(starts: np.ndarray, opt: _Options) -> Generator[np.ndarray, np.
 def _options(method: str, tol: float, stationarity_tol: float, max_iterations: int,
              max_evaluations: int | None, fd_step: float, fd_scheme: str,
              line_search_points: int, g_scale: float | None, step_tol: float,
-             recentre: bool, beta_max: float | None, speculative: bool = False) -> _Options:
+             recentre: bool, beta_max: float | None, speculative: bool = False,
+             projection: bool = False) -> _Options:
     if method not in ("hlrf", "ihlrf"):
         raise ValueError(f"method must be 'hlrf' or 'ihlrf', not {method!r}")
     if fd_scheme not in ("forward", "central"):
@@ -462,7 +501,8 @@ def _options(method: str, tol: float, stationarity_tol: float, max_iterations: i
                     None if max_evaluations is None else int(max_evaluations),
                     float(fd_step), fd_scheme, int(line_search_points),
                     None if g_scale is None else float(g_scale), float(step_tol),
-                    bool(recentre), None if beta_max is None else float(beta_max), bool(speculative))
+                    bool(recentre), None if beta_max is None else float(beta_max), bool(speculative),
+                    bool(projection))
 
 
 def _starts(u0: np.ndarray, multistart: int, scale: float, seed) -> np.ndarray:
@@ -497,6 +537,7 @@ def form_batch(
     recentre: bool = False,
     beta_max: float | None = None,
     speculative: bool = False,
+    projection: bool = False,
 ) -> list[FormResult]:
     """FORM for K independent limit states at once, one stacked call per round.
 
@@ -539,7 +580,8 @@ def form_batch(
     if K < 0 or dim < 1:
         raise ValueError("K must be >= 0 and dim >= 1")
     opt = _options(method, tol, stationarity_tol, max_iterations, max_evaluations, fd_step,
-                   fd_scheme, line_search_points, g_scale, step_tol, recentre, beta_max, speculative)
+                   fd_scheme, line_search_points, g_scale, step_tol, recentre, beta_max, speculative,
+                   projection)
     if u0 is None:
         U0 = np.zeros((K, dim))
     else:
@@ -648,6 +690,16 @@ def form(g: Callable[[np.ndarray], np.ndarray], dim: int, **options: Any) -> For
         the limit state) are evaluated up to :data:`SPECULATIVE_TRIALS` per call, halving
         the step each time. Worth it when a call costs more than its points (a
         vectorised or remote ``g``); default False (fewest points).
+    projection
+        iHLRF only. This step is taken when the iterate is already stationary, lies within
+        :data:`PROJECTION_BELOW` ``tol * scale`` of the limit state, and the line search had
+        to shorten the previous step. It goes along the gradient onto the linearised
+        surface, ``u - g grad / |grad|^2``, instead of along the HL-RF direction. It is at
+        most :data:`PROJECTION_MAX` ``max(1, |u|)`` long and goes with its stencil when
+        ``speculative``. It is accepted when it lowers ``|g|``; otherwise the line search
+        runs as usual. It helps on kinked or noisy limit states: there the HL-RF step's
+        tangential part is within the gradient's error, so the iterate zig-zags along the
+        surface while |g| shrinks slowly. Default False, which keeps the textbook iteration.
 
     Returns
     -------

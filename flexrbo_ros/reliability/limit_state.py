@@ -42,7 +42,21 @@ to the second trial the iterates are those of ``speculative=False`` (a row's val
 not depend on its call); on Table 2's designs the median number of model runs stays 22
 and the calls drop from 69 to 52 (45 random designs: 290 to 221 calls, median runs 22;
 the 16 half-populations of ``bench/bench_ros.py``: the rounds, set by each batch's slowest
-design, from 202 to 175).
+design, from 202 to 175); and ``projection = True``.
+
+Why ``projection``. Near a kink the last iterations zig-zag along the surface, with ``beta``
+already settled, while the HL-RF steps are shortened and ``|g|`` falls only slowly. In the
+360 designs of bench_ros's 8 recorded II-d populations, 8 such designs ended with a failed
+line search. The projection steps onto the surface along the gradient once the iterate
+is stationary (see :func:`flexrbo_ros.reliability.form`). Measured:
+- On those 360 designs, line-search failures fall from 8 to 2 and converged designs rise
+  from 297 to 303. The rounds per population (set by its slowest design) fall from 100
+  to 87 in sum and from 16 to 14 at most.
+- On two other II-d runs (seeds 2 and 3, 30 generations, 2,645 FORMs) the rounds fall
+  from 349 to 320 and from 395 to 360, with 27 more designs converged.
+- On the 10 designs whose R moved most (at most 9.4e-4), a derivative-free
+  minimum-distance search puts the new beta nearer in 7. The 3 designs that converge
+  only with it move from 0.011-0.020 away to 0.0005-0.0017.
 """
 
 from __future__ import annotations
@@ -68,7 +82,7 @@ METHODS = ("form", "mcs", "lhs", "is")
 #: FORM options used for the manipulator unless overridden (see the module docstring).
 FORM_DEFAULTS: dict[str, Any] = {
     "fd_scheme": "central", "fd_step": 0.1, "tol": 5e-4, "stationarity_tol": 3e-3,
-    "step_tol": 1e-3, "beta_max": 7.0, "speculative": True,
+    "step_tol": 1e-3, "beta_max": 7.0, "speculative": True, "projection": True,
 }
 #: default number of samples per design of the sampling methods (the paper's Table 2).
 DEFAULT_SAMPLES = {"mcs": 15000, "lhs": 15000, "is": 2000}

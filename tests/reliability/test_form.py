@@ -241,6 +241,43 @@ def test_speculative_budget_falls_back_to_the_trial_point_alone():
     assert r.converged and r.evaluations == free.evaluations
 
 
+# ------------------------------------------------------------------ projection near kinks
+def rippled_plane(u):
+    """``b - a.u`` plus a ripple of kinks, ``eps (|sin(w u2)| + |sin(1.3 w u3)|)`` in
+    ``[0, 2 eps]``: the limit state lies between the planes ``a.u = b`` and
+    ``a.u = b + 2 eps``, so ``b/|a| <= beta <= (b + 2 eps)/|a|`` exactly."""
+    return RIPPLE_B - u @ RIPPLE_A + RIPPLE_EPS * (np.abs(np.sin(80.0 * u[:, 1])) + np.abs(np.sin(104.0 * u[:, 2])))
+
+
+RIPPLE_A, RIPPLE_B, RIPPLE_EPS = np.array([1.0, 0.4, -0.3]), 3.0, 3e-3
+RIPPLE_OPTS = dict(fd_scheme="central", fd_step=0.1, tol=5e-4, stationarity_tol=3e-3, step_tol=1e-3,
+                   speculative=True, g_scale=1.0)
+
+
+def test_projection_converges_on_a_kinked_limit_state_within_its_exact_bounds():
+    plain_g, proj_g = Counting(rippled_plane), Counting(rippled_plane)
+    plain = form(plain_g, 3, **RIPPLE_OPTS)
+    proj = form(proj_g, 3, projection=True, **RIPPLE_OPTS)
+    lo, hi = RIPPLE_B / np.linalg.norm(RIPPLE_A), (RIPPLE_B + 2 * RIPPLE_EPS) / np.linalg.norm(RIPPLE_A)
+    assert proj.converged, proj.message
+    assert lo <= proj.beta <= hi
+    assert proj.calls < plain.calls  # the plain iteration zig-zags along the ripple
+    assert proj.evaluations == proj_g.points and proj.calls == len(proj_g.rows)
+    # the textbook HL-RF never projects
+    assert form(rippled_plane, 3, method="hlrf", projection=True, **RIPPLE_OPTS).calls == \
+        form(rippled_plane, 3, method="hlrf", **RIPPLE_OPTS).calls
+
+
+def test_projection_keeps_the_budget():
+    free = form(rippled_plane, 3, projection=True, **RIPPLE_OPTS)
+    for budget in range(0, free.evaluations + 3):
+        g = Counting(rippled_plane)
+        r = form(g, 3, projection=True, max_evaluations=budget, **RIPPLE_OPTS)
+        assert g.points <= budget and r.evaluations == g.points
+        assert r.converged or r.status in (1, 2, 4, 6), r.message
+    assert r.converged and r.evaluations == free.evaluations
+
+
 def test_budget_is_shared_by_multistart_starts():
     g = Counting(parab)
     r = form(g, 2, multistart=3, seed=0, max_evaluations=40)
@@ -418,6 +455,8 @@ def _same(a: FormResult, b: FormResult):
     dict(method="ihlrf", multistart=2, seed=7, line_search_points=3),
     dict(method="ihlrf", fd_scheme="central", speculative=True),
     dict(method="ihlrf", speculative=True, max_evaluations=40),
+    dict(method="ihlrf", fd_scheme="central", speculative=True, projection=True),
+    dict(method="ihlrf", projection=True, max_evaluations=40),
 ])
 def test_form_batch_equals_separate_calls(options):
     K = len(SHIFTS)
