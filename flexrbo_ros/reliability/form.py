@@ -72,7 +72,7 @@ SPECULATIVE_TRIALS = 4
 #: |u| below this counts as the origin for the stationarity test.
 U_TINY = 1e-12
 #: ``projection``: only within this many ``tol * scale`` of the limit state ...
-PROJECTION_BELOW = 5.0
+PROJECTION_BELOW = 3.0
 #: ... and for a normal step no longer than this times max(1, |u|) (a stationary iterate
 #: that close to the limit state needs far less).
 PROJECTION_MAX = 0.05
@@ -234,37 +234,47 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
                 f"1 - |alpha.u|/|u| = {misalign:.2e})",
             )
 
-        # ---- stationary, just off the limit state, and the last step had to be shortened:
-        # step onto the linearised surface along the gradient alone. The HL-RF step would
-        # add a tangential part of about |u| sqrt(2 misalign), which on a kinked limit
-        # state is within the gradient's own error: the iterate zig-zags along the surface
-        # and the merit line search shortens every step, so |g| shrinks only slowly.
-        if (opt.projection and opt.method != "hlrf" and misalign <= opt.stationarity_tol and unorm > U_TINY
-                and lam_prev < 1.0 and abs(gu) <= PROJECTION_BELOW * opt.tol * scale):
-            step = -(gu / gnorm**2) * grad
-            if float(np.linalg.norm(step)) <= PROJECTION_MAX * max(1.0, unorm):
-                p_u = u + step
-                spec = None
-                if opt.speculative and not opt.recentre:
-                    spec, h_spec = _stencil(p_u, False, scheme, opt)
-                    pv = yield np.concatenate([p_u[None, :], spec], axis=0)
-                    if pv is None:  # over budget: the point alone
-                        spec = None
-                        pv = yield p_u[None, :]
-                else:
+        # ---- stationary and just off the limit state: step onto the linearised surface
+        # along the gradient alone, when the last step had to be shortened or this
+        # iteration's first HL-RF trial is rejected. The HL-RF step would add a
+        # tangential part of about |u| sqrt(2 misalign), which on a kinked limit state is
+        # within the gradient's own error: the iterate zig-zags along the surface and the
+        # merit line search shortens every step, so |g| shrinks only slowly.
+        can_project = (opt.projection and opt.method != "hlrf" and misalign <= opt.stationarity_tol
+                       and unorm > U_TINY and abs(gu) <= PROJECTION_BELOW * opt.tol * scale
+                       and float(abs(gu) / gnorm) <= PROJECTION_MAX * max(1.0, unorm))
+
+        def project() -> Generator[np.ndarray, np.ndarray | None, tuple | None]:
+            """The projection's call: (u, g(u), stencil ahead) if |g| fell, None if not,
+            () if the budget refuses the point."""
+            p_u = u - (gu / gnorm**2) * grad
+            spec = None
+            if opt.speculative and not opt.recentre:
+                spec, h_spec = _stencil(p_u, False, scheme, opt)
+                pv = yield np.concatenate([p_u[None, :], spec], axis=0)
+                if pv is None:  # over budget: the point alone
+                    spec = None
                     pv = yield p_u[None, :]
-                if pv is None:
-                    return refused(1)
-                out.evaluations += len(pv)
-                out.calls += 1
-                g_p = float(pv[0])
-                if math.isfinite(g_p) and abs(g_p) < abs(gu):
-                    u, gu = p_u, g_p
-                    if spec is not None:
-                        ahead = (scheme, h_spec, pv[1:])
-                    continue
-                # |g| did not fall: the limit state is not linear even at this scale; the
-                # HL-RF line search below takes over from the same point
+            else:
+                pv = yield p_u[None, :]
+            if pv is None:
+                return ()
+            out.evaluations += len(pv)
+            out.calls += 1
+            g_p = float(pv[0])
+            if not (math.isfinite(g_p) and abs(g_p) < abs(gu)):
+                return None  # not linear even at this scale: the HL-RF line search goes on
+            return p_u, g_p, None if spec is None else (scheme, h_spec, pv[1:])
+
+        projected = None
+        if can_project and lam_prev < 1.0:
+            can_project = False  # once per iteration
+            projected = yield from project()
+            if projected == ():
+                return refused(1)
+            if projected is not None:
+                u, gu, ahead = projected
+                continue
 
         # ---- HL-RF point
         u_hl = ((float(grad @ u) - gu) / gnorm**2) * grad
@@ -341,6 +351,16 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
             else:
                 lam = float(lams[-1]) * ARMIJO_B
             trial += n_try
+            if not accepted and can_project:  # a rejected HL-RF trial at a stationary point
+                can_project = False
+                projected = yield from project()
+                if projected == ():
+                    return refused(1)
+                if projected is not None:
+                    break
+        if projected:
+            u, gu, ahead = projected
+            continue
         # a shortened step that hardly moves: the merit function no longer decreases
         tiny = accepted and lam_prev < 1.0 and lam_prev * dnorm <= opt.step_tol * max(1.0, unorm)
         if (tiny or not accepted) and scheme == "forward":
@@ -691,10 +711,11 @@ def form(g: Callable[[np.ndarray], np.ndarray], dim: int, **options: Any) -> For
         the step each time. Worth it when a call costs more than its points (a
         vectorised or remote ``g``); default False (fewest points).
     projection
-        iHLRF only. This step is taken when the iterate is already stationary, lies within
-        :data:`PROJECTION_BELOW` ``tol * scale`` of the limit state, and the line search had
-        to shorten the previous step. It goes along the gradient onto the linearised
-        surface, ``u - g grad / |grad|^2``, instead of along the HL-RF direction. It is at
+        iHLRF only. This step is taken when the iterate is already stationary and lies within
+        :data:`PROJECTION_BELOW` ``tol * scale`` of the limit state, once the line search has
+        had to shorten the previous step or rejects this iteration's first HL-RF trial. It
+        goes along the gradient onto the linearised surface, ``u - g grad / |grad|^2``,
+        instead of along the HL-RF direction. It is at
         most :data:`PROJECTION_MAX` ``max(1, |u|)`` long and goes with its stencil when
         ``speculative``. It is accepted when it lowers ``|g|``; otherwise the line search
         runs as usual. It helps on kinked or noisy limit states: there the HL-RF step's

@@ -52,11 +52,13 @@ is stationary (see :func:`flexrbo_ros.reliability.form`). Measured:
 - On those 360 designs, line-search failures fall from 8 to 2 and converged designs rise
   from 297 to 303. The rounds per population (set by its slowest design) fall from 100
   to 87 in sum and from 16 to 14 at most.
-- On two other II-d runs (seeds 2 and 3, 30 generations, 2,645 FORMs) the rounds fall
-  from 349 to 320 and from 395 to 360, with 27 more designs converged.
-- On the 10 designs whose R moved most (at most 9.4e-4), a derivative-free
-  minimum-distance search puts the new beta nearer in 7. The 3 designs that converge
-  only with it move from 0.011-0.020 away to 0.0005-0.0017.
+- Held out, on two II-d runs (seeds 2 and 3, 30 generations, 2,633 FORMs) the rounds fall
+  from 383 to 361 and from 409 to 321, with 37 more designs converged. The worst
+  generation of seed 3 goes from 38 rounds to 14.
+- On 5 sets of 45 random designs the rounds go from 10/13/15/38/15 to 9/12/9/13/13, with
+  more designs converged in 4 sets; Table 2 is unchanged.
+- R moves by at most 9.4e-4. On the 16 designs that moved most, a derivative-free
+  minimum-distance search puts the new beta nearer in 11.
 """
 
 from __future__ import annotations

@@ -242,30 +242,35 @@ def test_speculative_budget_falls_back_to_the_trial_point_alone():
 
 
 # ------------------------------------------------------------------ projection near kinks
-def rippled_plane(u):
+def rippled(w):
     """``b - a.u`` plus a ripple of kinks, ``eps (|sin(w u2)| + |sin(1.3 w u3)|)`` in
     ``[0, 2 eps]``: the limit state lies between the planes ``a.u = b`` and
     ``a.u = b + 2 eps``, so ``b/|a| <= beta <= (b + 2 eps)/|a|`` exactly."""
-    return RIPPLE_B - u @ RIPPLE_A + RIPPLE_EPS * (np.abs(np.sin(80.0 * u[:, 1])) + np.abs(np.sin(104.0 * u[:, 2])))
+    return lambda u: (RIPPLE_B - u @ RIPPLE_A
+                      + RIPPLE_EPS * (np.abs(np.sin(w * u[:, 1])) + np.abs(np.sin(1.3 * w * u[:, 2]))))
 
 
 RIPPLE_A, RIPPLE_B, RIPPLE_EPS = np.array([1.0, 0.4, -0.3]), 3.0, 3e-3
 RIPPLE_OPTS = dict(fd_scheme="central", fd_step=0.1, tol=5e-4, stationarity_tol=3e-3, step_tol=1e-3,
                    speculative=True, g_scale=1.0)
+rippled_plane = rippled(80.0)
 
 
-def test_projection_converges_on_a_kinked_limit_state_within_its_exact_bounds():
-    plain_g, proj_g = Counting(rippled_plane), Counting(rippled_plane)
+@pytest.mark.parametrize("w", [20.0, 80.0])
+def test_projection_converges_on_a_kinked_limit_state_within_its_exact_bounds(w):
+    plain_g, proj_g = Counting(rippled(w)), Counting(rippled(w))
     plain = form(plain_g, 3, **RIPPLE_OPTS)
     proj = form(proj_g, 3, projection=True, **RIPPLE_OPTS)
     lo, hi = RIPPLE_B / np.linalg.norm(RIPPLE_A), (RIPPLE_B + 2 * RIPPLE_EPS) / np.linalg.norm(RIPPLE_A)
+    # the plain iteration zig-zags along the ripple until its line search fails
+    assert not plain.converged and plain.status == 4, plain.message
     assert proj.converged, proj.message
     assert lo <= proj.beta <= hi
-    assert proj.calls < plain.calls  # the plain iteration zig-zags along the ripple
+    assert proj.calls <= plain.calls
     assert proj.evaluations == proj_g.points and proj.calls == len(proj_g.rows)
     # the textbook HL-RF never projects
-    assert form(rippled_plane, 3, method="hlrf", projection=True, **RIPPLE_OPTS).calls == \
-        form(rippled_plane, 3, method="hlrf", **RIPPLE_OPTS).calls
+    assert form(rippled(w), 3, method="hlrf", projection=True, **RIPPLE_OPTS).calls == \
+        form(rippled(w), 3, method="hlrf", **RIPPLE_OPTS).calls
 
 
 def test_projection_keeps_the_budget():
