@@ -24,13 +24,7 @@ test: setup
 
 # The most complete end-to-end job the project has (`flexrbo demo`).
 demo: setup
-	@if $(RUN) $(PY) -c 'import importlib.util as u, sys; sys.exit(u.find_spec("flexrbo_ros.cli.demo") is None)'; then \
-	  $(RUN) $(VENV)/bin/flexrbo demo; \
-	else \
-	  echo "make demo: the 'flexrbo demo' subcommand (the headless reliability-based optimisation over ROS) is not implemented yet."; \
-	  echo "make demo: set-up is complete: '.venv/bin/flexrbo --help' lists what exists, 'make test' runs the tests."; \
-	  exit 1; \
-	fi
+	$(RUN) $(VENV)/bin/flexrbo demo
 
 # Benchmark dependencies (requirements/bench.txt), then every bench/*.py (files whose
 # name starts with '_' are helpers); each prints its own ratios.
