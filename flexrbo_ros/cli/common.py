@@ -19,6 +19,42 @@ class CLIError(ValueError):
     """A user-facing error: printed as one line, exit status 2."""
 
 
+#: most samples per design an in-process sampling command takes (its inputs alone are
+#: samples x dim doubles; 1e7 x 3 is 240 MB)
+MAX_SAMPLES = 10_000_000
+SEED_MAX = 2**63 - 1
+
+
+def integer(lo: int, hi: int):
+    """argparse type of an integer in ``[lo, hi]`` (the error names the option)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {lo}, got {v}" if hi >= SEED_MAX
+                                             else f"must be between {lo} and {hi:,}, got {v}")
+        return v
+
+    parse.__name__ = "integer"  # argparse names the type in its messages
+    return parse
+
+
+def seconds(text: str) -> float:
+    """argparse type of a duration [s]: a finite number >= 0."""
+    import math
+
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds >= 0, got {text!r}")
+    return v
+
+
 def add_design_argument(parser: argparse.ArgumentParser, required: bool = True) -> None:
     parser.add_argument(
         "--design",
@@ -82,11 +118,29 @@ def add_model_arguments(parser: argparse.ArgumentParser) -> None:
                    help="override one model parameter, e.g. --set manoeuvre.angle=0.8 (repeatable)")
 
 
+def load_yaml(stream) -> Any:
+    """``yaml.safe_load`` that also reads ``7e10`` and ``1e-3`` as numbers: PyYAML follows
+    YAML 1.1, where a float needs a dot and a signed exponent (``7.0e+10``), and would
+    hand SI values written the usual way to the model as strings."""
+    import re
+
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)[eE][-+]?\d+$"),
+        list("-+0123456789."))
+    return yaml.load(stream, Loader=Loader)  # noqa: S506 - a SafeLoader subclass
+
+
 def _parse_value(text: str) -> Any:
     import yaml
 
     try:
-        return yaml.safe_load(text)
+        return load_yaml(text)
     except yaml.YAMLError:
         return text
 
@@ -102,7 +156,7 @@ def model_parameters(args: argparse.Namespace):
 
         try:
             with open(path, encoding="utf-8") as f:
-                data = yaml.safe_load(f) or {}
+                data = load_yaml(f) or {}
         except yaml.YAMLError as exc:
             raise CLIError(f"cannot parse {path}: {str(exc).splitlines()[0]}") from None
         if not isinstance(data, dict):

@@ -16,6 +16,8 @@ import json
 import sys
 import time
 
+from flexrbo_ros.cli.common import seconds
+
 TOPICS = {
     "tip_state": ("flexrbo_interfaces.msg", "TipState"),
     "joint_states": ("sensor_msgs.msg", "JointState"),
@@ -27,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("topic", choices=sorted(TOPICS), help="topic of the simulator (in --namespace)")
     parser.add_argument("--count", type=int, default=0, metavar="N", help="stop after N messages (default: until Ctrl-C)")
     parser.add_argument("--json", action="store_true", help="one JSON object per message, with the message's field names")
-    parser.add_argument("--timeout", type=float, default=30.0, metavar="S",
+    parser.add_argument("--timeout", type=seconds, default=30.0, metavar="S",
                         help="give up when no message arrives for S seconds (default 30; 0: wait forever)")
     parser.add_argument("--namespace", default="/flexrbo", help="namespace of the suite (default /flexrbo)")
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .common import add_design_argument, add_model_arguments, add_uncertainty_argument, design_from_args, model_parameters, print_json, print_table
+from .common import SEED_MAX, integer
 
 UNITS = {
     "mass": "kg",
@@ -19,11 +20,11 @@ UNITS = {
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_design_argument(p)
-    p.add_argument("--sigma-samples", type=int, default=100, metavar="N",
+    p.add_argument("--sigma-samples", type=integer(2, 1_000_000), default=100, metavar="N",
                    help="n_s, samples for sigma_omega1 (default 100, as in the paper)")
     p.add_argument("--sigma-method", choices=("samples", "first-order"), default="samples",
                    help="sigma_omega1 from LHS samples or a first-order estimate")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sigma_omega1 samples")
+    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0, help="seed of the sigma_omega1 samples")
     add_uncertainty_argument(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_model_arguments(p)

@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.util
+import os
+import re
 import sys
 
 from flexrbo_ros import __version__
@@ -39,12 +41,26 @@ class CLIError(Exception):
     """A user-facing error: printed as one line, exit status 2."""
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with the CLI's one-line errors (``flexrbo: error: ...``, status 2), and
+    negative numbers in scientific notation (``-2e-5``) taken as values, not options."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+    def error(self, message: str):
+        label = self.prog.removeprefix("flexrbo").strip()
+        print(f"flexrbo: error: {label + ': ' if label else ''}{message} (see '{self.prog} --help')", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def _module_available(name: str) -> bool:
     return importlib.util.find_spec(name) is not None
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="flexrbo",
         description="Reliability-based design optimisation of a one-link flexible "
         "manipulator (stochastic FE model, FORM/MCS, NSGA-II) and its ROS 2 node suite. "
@@ -65,7 +81,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     keep_freed_memory()  # the model's temporaries stay mapped between calls (see flexrbo_ros.allocator)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version (0) or a usage error (2, one line printed)
+        return int(exc.code or 0)
     if getattr(args, "_module", None) is None:
         parser.print_help()
         return 0
@@ -74,6 +93,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("flexrbo: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (flexrbo ... | head): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
+    except MemoryError as exc:
+        print(f"flexrbo: error: not enough memory ({exc or 'allocation failed'}); ask for fewer samples, "
+              "designs or a smaller model", file=sys.stderr)
+        return 2
     except (CLIError, ValueError, OSError) as exc:
         print(f"flexrbo: error: {exc}", file=sys.stderr)
         return 2

@@ -21,6 +21,7 @@ import argparse
 import sys
 
 from flexrbo_ros.cli.common import CLIError, add_fidelity_argument, add_model_arguments, add_uncertainty_argument, model_parameters, print_json
+from flexrbo_ros.cli.common import MAX_SAMPLES, SEED_MAX, integer
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,14 +30,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--min-reliability", type=float, nargs="+", default=None, metavar="R",
                         help="reliability bound R(l) of types I and III (default 0); several values run "
                         "one after the other (paper: 0 0.33 0.66 1)")
-    parser.add_argument("--population", type=int, default=45, help="population size (default 45, the paper's)")
-    parser.add_argument("--generations", type=int, default=100,
+    parser.add_argument("--population", type=integer(4, 100_000), default=45, help="population size (default 45, the paper's)")
+    parser.add_argument("--generations", type=integer(1, 1_000_000), default=100,
                         help="generations, the initial population counting as the first (default 100)")
-    parser.add_argument("--seed", type=int, default=1, help="seed of the optimiser's random generator (default 1)")
+    parser.add_argument("--seed", type=integer(0, SEED_MAX), default=1, help="seed of the optimiser's random generator (default 1)")
     parser.add_argument("--method", default="form", choices=["form", "mcs", "lhs", "is"],
                         help="reliability method (default form, about 27 model runs per design; mcs/lhs/is cost "
                         "--samples runs per design, e.g. 2000 x 4500 designs at paper scale is several minutes)")
-    parser.add_argument("--samples", type=int, default=None,
+    parser.add_argument("--samples", type=integer(2, MAX_SAMPLES), default=None,
                         help="samples per design of the sampling methods (default: the library's)")
     parser.add_argument("--reliability-seed", type=int, default=0,
                         help="seed of the reliability samples, common to all designs (default 0)")

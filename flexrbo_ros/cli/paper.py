@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from flexrbo_ros.cli.common import CLIError, add_model_arguments, model_parameters
+from flexrbo_ros.cli.common import MAX_SAMPLES, SEED_MAX, integer
 
 SECTIONS = ("model", "kl", "mcs", "table2", "fig8", "optimisation")
 
@@ -44,11 +45,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="folder of report.md, its figures and runs")
     parser.add_argument("--quick", action="store_true",
                         help="reduced scale: population 20, 20 generations, 3000 MCS samples, coarser grids")
-    parser.add_argument("--population", type=int, default=None, help="optimiser population (default 45; quick 20)")
-    parser.add_argument("--generations", type=int, default=None, help="optimiser generations (default 100; quick 20)")
-    parser.add_argument("--mcs-samples", type=int, default=None,
+    parser.add_argument("--population", type=integer(4, 100_000), default=None, help="optimiser population (default 45; quick 20)")
+    parser.add_argument("--generations", type=integer(1, 1_000_000), default=None, help="optimiser generations (default 100; quick 20)")
+    parser.add_argument("--mcs-samples", type=integer(2, MAX_SAMPLES), default=None,
                         help="Latin-hypercube samples per design for Table 2 (default 15000 as the paper; quick 3000)")
-    parser.add_argument("--seed", type=int, default=1, help="optimiser seed (default 1)")
+    parser.add_argument("--seed", type=integer(0, SEED_MAX), default=1, help="optimiser seed (default 1)")
     parser.add_argument("--sections", default=",".join(SECTIONS),
                         help=f"comma-separated subset of {','.join(SECTIONS)} (default all)")
     add_model_arguments(parser)

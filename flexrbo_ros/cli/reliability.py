@@ -12,6 +12,7 @@ import time
 
 from .common import (CLIError, add_design_argument, add_fidelity_argument, add_model_arguments, add_uncertainty_argument,
                      design_from_args, model_parameters, print_json, print_table, reliability_rows)
+from .common import MAX_SAMPLES, SEED_MAX, integer
 
 METHODS = ("form", "mcs", "lhs", "is")
 
@@ -21,9 +22,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", choices=METHODS, default="form",
                    help="form (default), mcs (plain Monte Carlo), lhs (Latin hypercube MCS, the paper's), "
                    "is (FORM then importance sampling)")
-    p.add_argument("--samples", type=int, metavar="N",
+    p.add_argument("--samples", type=integer(2, MAX_SAMPLES), metavar="N",
                    help="samples of mcs/lhs/is (default 15000 for mcs and lhs, 2000 for is)")
-    p.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
+    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0, help="seed of every random draw (default 0)")
     add_fidelity_argument(p)
     add_uncertainty_argument(p)
     p.add_argument("--max-evaluations", type=int, metavar="N",

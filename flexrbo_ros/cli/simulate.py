@@ -4,12 +4,19 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 
 from .common import (CLIError, add_design_argument, add_fidelity_argument, add_model_arguments, add_uncertainty_argument,
                      design_from_args, model_parameters, print_json, write_atomic)
+from .common import SEED_MAX, integer
 
 MAX_SAMPLES = 100000
+#: most time steps of a history, and most values (samples x times) of one history array
+MAX_STEPS = 1_000_000
+MAX_VALUES = 20_000_000
+#: the plots ``simulate`` writes (removed with --no-plots, so none of an earlier run stays)
+PLOTS = ("tip_deflection.png", "frf.png")
 FRF_MAX_OMEGA = 4000.0  #: [rad/s] upper end of the FRF grid (covers omega_1 and omega_2)
 
 
@@ -17,7 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_design_argument(p)
     p.add_argument("--samples", type=int, default=1, metavar="N",
                    help="parameter samples (1 = the mean inputs only; default 1)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the LHS samples")
+    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0, help="seed of the LHS samples")
     add_fidelity_argument(p, default="nonlinear")
     add_uncertainty_argument(p)
     p.add_argument("--dt", type=float, default=2.5e-4, help="output (and integration) time step [s]")
@@ -68,13 +75,17 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError(f"--dt must be in (0, 0.01] s, got {args.dt}")
     params = model_parameters(args)
     x = design_from_args(args)
+    steps = int(np.ceil(mv.window(params.manoeuvre)[1] / args.dt))
+    if steps > MAX_STEPS or (args.samples + 1) * (steps + 1) > MAX_VALUES:
+        raise CLIError(f"--dt {args.dt:g} s gives {steps} time steps for {args.samples} sample(s): at most "
+                       f"{MAX_STEPS} steps and {MAX_VALUES:.0e} values per history; use a larger --dt or fewer --samples")
+    os.makedirs(args.out, exist_ok=True)  # before the computation: a bad --out fails at once
     dim = UncertaintyModel(params, args.uncertainty).dim
     u = np.zeros((1, dim))
     if args.samples > 1:
         u = np.vstack([u, standard_normal_samples(args.samples, dim, args.seed)])
     X = np.repeat(x, len(u), axis=0)
     system, t, h = _histories(X, params, u, args.fidelity, args.dt, args.uncertainty)
-    os.makedirs(args.out, exist_ok=True)
     # mean-input history first, then the envelope (min, max) of u_tip over the samples
     uu = h["u_tip"]
     header = ["t", "phi", "phi_dot", "tau", "u_tip", "u_tip_min", "u_tip_max"]
@@ -97,6 +108,10 @@ def run(args: argparse.Namespace) -> int:
     delta = np.max(np.abs(uu[:, sel]), axis=1)
     if not args.no_plots:
         files += _plots(args.out, t, uu, w, mag, hub)
+    else:  # no plots of an earlier run beside these results
+        for name in PLOTS:
+            with contextlib.suppress(FileNotFoundError):
+                os.remove(os.path.join(args.out, name))
     summary = {
         "design": x[0], "fidelity": args.fidelity, "samples": int(args.samples), "seed": args.seed,
         "delta_mean_inputs": delta[0], "delta_min": delta[1:].min() if len(u) > 1 else delta[0],

@@ -41,6 +41,9 @@ class _SegmentCoefficients:
 
 
 GRID_LADDER = 1.125  #: ratio between the coarse-grid sizes samples are rounded up to
+#: most coarse-grid points per sample (8 per period of a 400 kHz mode over 1.5 s); beyond
+#: it the peak search refuses (a clear error instead of an allocation of many GiB)
+MAX_GRID_POINTS = 5_000_000
 
 
 class LinearResponse:
@@ -304,6 +307,12 @@ class LinearResponse:
         need = (t_end - t_start) * self.omega_d[:, 0] / (2 * np.pi) * points_per_period + 1
         step = np.ceil(np.log(np.maximum(need, 16.0) / 16.0) / np.log(GRID_LADDER))
         n_rows = np.ceil(16.0 * GRID_LADDER**step).astype(int) + 1
+        if n_rows.max() > MAX_GRID_POINTS:
+            k = int(np.argmax(n_rows))
+            raise ValueError(
+                f"the first natural frequency {self.omega_d[k, 0] / (2 * np.pi):.4g} Hz needs {int(n_rows[k])} grid "
+                f"points over the {t_end - t_start:g} s window (at most {MAX_GRID_POINTS}): the design and model "
+                f"parameters are not those of a flexible manipulator this model describes")
         # 1. per grid size: the coarse search -> k candidate times and the cell width
         cand = np.empty((S, k))
         cell = (t_end - t_start) / (n_rows - 1.0)

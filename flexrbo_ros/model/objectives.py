@@ -65,7 +65,7 @@ class Objectives:
 
 def mass(designs, params: ManipulatorParameters) -> np.ndarray:
     """f2, D2: link + hub (solid cylinder of radius r_m1) + tip mass [kg], (K,)."""
-    I_m, h, b = validate_designs(designs).T
+    I_m, h, b = validate_designs(designs, params).T
     return (
         params.material.density * params.link.length * area(h, b)
         + 2.0 * I_m / params.hub.radius**2
@@ -75,21 +75,21 @@ def mass(designs, params: ManipulatorParameters) -> np.ndarray:
 
 def static_tip_deflection(designs, params: ManipulatorParameters) -> np.ndarray:
     """f5, D3: cantilever tip deflection under f_t, ``f_t L^3 / (3 E I)`` [m], (K,)."""
-    _, h, b = validate_designs(designs).T
+    _, h, b = validate_designs(designs, params).T
     ei = params.material.youngs_modulus * second_moment(h, b, params.link.section)
     return params.limits.tip_force * params.link.length**3 / (3.0 * ei)
 
 
 def natural_frequencies(designs, params: ManipulatorParameters, u=None, *, uncertainty="lumped", hub="free", n=2):
     """The first ``n`` non-zero natural frequencies [rad/s], (K, n) (D4)."""
-    system = build_system(validate_designs(designs), params, u, uncertainty)
+    system = build_system(validate_designs(designs, params), params, u, uncertainty)
     md = modes(system.matrices, hub)
     return md.omega_elastic[:, :n]
 
 
 def actuator_power(designs, params: ManipulatorParameters, system=None, response=None) -> np.ndarray:
     """f1: ``max_t tau(t) phi_dot(t)`` [W] over the slew, nominal linear model, (K,)."""
-    system = system or build_system(validate_designs(designs), params)
+    system = system or build_system(validate_designs(designs, params), params)
     response = response or linear_response(system)
     man = params.manoeuvre
     t = np.linspace(0.0, man.duration, POWER_POINTS)
@@ -113,7 +113,7 @@ def sigma_omega1(
     central differences (exact for a linear response, cheap)."""
     if method not in SIGMA_METHODS:
         raise ParameterError(f"sigma method must be one of {SIGMA_METHODS}, got {method!r}")
-    x = validate_designs(designs)
+    x = validate_designs(designs, params)
     K = x.shape[0]
     dim = UncertaintyModel(params, uncertainty).dim
     if method == "samples":
@@ -141,7 +141,7 @@ def evaluate(
 ) -> Objectives:
     """Every Table 1 quantity (but the reliability) of K designs (K, 3) in one batch."""
     params = params or ManipulatorParameters()
-    x = validate_designs(designs)
+    x = validate_designs(designs, params)
     system = build_system(x, params)
     md = modes(system.matrices, "free")
     response = linear_response(system, md)

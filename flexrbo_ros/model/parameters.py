@@ -118,6 +118,8 @@ class Manoeuvre(_Validated):
             raise ParameterError(f"Manoeuvre.profile must be cycloidal, bang-bang or sampled, got {self.profile!r}")
         if self.window not in ("motion", "residual"):
             raise ParameterError(f"Manoeuvre.window must be motion or residual, got {self.window!r}")
+        if self.window == "residual" and not self.rest_time > 0:
+            raise ParameterError("Manoeuvre.window=residual needs rest_time > 0 (the window is [T, T + rest_time])")
         if self.profile == "sampled":
             t = np.asarray(self.torque_times, float)
             tau = np.asarray(self.torque_samples, float)
@@ -266,8 +268,18 @@ class Design:
         return within_bounds(self.to_array()[None])[0]
 
 
-def validate_designs(designs: Any) -> np.ndarray:
-    """Check a (K, 3) array of designs: finite and positive, else :class:`ParameterError`."""
+#: [kg m^2] largest hub inertia taken as physical (Table 6's bounds: 1e-6 .. 1e-4)
+MAX_HUB_INERTIA = 100.0
+#: [m] thinnest / narrowest section taken as physical
+MIN_SECTION = 1e-6
+
+
+def validate_designs(designs: Any, params: "ManipulatorParameters | None" = None) -> np.ndarray:
+    """Check a (K, 3) array of designs, else :class:`ParameterError`: finite and positive,
+    and with ``params`` also physical for that link: ``I_m1 <= MAX_HUB_INERTIA``,
+    ``MIN_SECTION <= h, b <= link.length`` (a section as large as the link is no longer a
+    slender beam; without the check, absurd sizes ask the peak search for grids of many
+    GiB)."""
     x = np.atleast_2d(np.asarray(designs, dtype=float))
     if x.ndim != 2 or x.shape[1] != 3:
         raise ParameterError(f"designs must have shape (K, 3) = [I_m1, h, b] per row, got {x.shape}")
@@ -275,6 +287,17 @@ def validate_designs(designs: Any) -> np.ndarray:
         raise ParameterError("designs must be finite")
     if np.any(x <= 0):
         raise ParameterError("design values I_m1, h, b must be > 0")
+    if params is not None:
+        L = params.link.length
+        lo = np.array([0.0, MIN_SECTION, MIN_SECTION])
+        hi = np.array([MAX_HUB_INERTIA, L, L])
+        bad = np.nonzero(np.any((x < lo) | (x > hi), axis=1))[0]
+        if bad.size:
+            k = int(bad[0])
+            where = "" if len(x) == 1 else f" (design {k} of {len(x)})"
+            raise ParameterError(
+                f"design [I_m1, h, b] = {x[k].tolist()} is not physical for this {L:g} m link{where}: "
+                f"need I_m1 <= {MAX_HUB_INERTIA:g} kg m^2 and {MIN_SECTION:g} m <= h, b <= {L:g} m")
     return x
 
 

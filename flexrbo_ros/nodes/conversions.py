@@ -25,16 +25,14 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from flexrbo_ros.model.dynamics import FIDELITIES
-from flexrbo_ros.model.parameters import DESIGN_NAMES, ManipulatorParameters, within_bounds
+from flexrbo_ros.model.parameters import (DESIGN_NAMES, MAX_HUB_INERTIA, MIN_SECTION, ManipulatorParameters,
+                                         within_bounds)
 from flexrbo_ros.model.uncertainty import UNCERTAINTY_MODES
 
 #: reliability methods the services accept (see :mod:`flexrbo_ros.reliability.limit_state`)
 METHODS = ("form", "mcs", "lhs", "is")
 #: sampling methods: they take ``samples``
 SAMPLING_METHODS = ("mcs", "lhs", "is")
-#: a design value above these is not a manipulator this model describes: hub inertia
-#: [kg m^2]; thickness and width are bounded by the link length (checked per request)
-MAX_HUB_INERTIA = 100.0
 #: longest string field echoed back in a refusal message
 _ECHO = 40
 
@@ -145,26 +143,29 @@ def check_designs(designs: Any, params: ManipulatorParameters, max_designs: int)
         x = np.asarray(designs, dtype=float)
     except (TypeError, ValueError):
         raise RequestError("designs must be numbers [hub_inertia, thickness, width]") from None
+    if x.size == 0:
+        raise RequestError("no designs in the request")
     if x.ndim == 1 and x.size == 3:
         x = x[None, :]
     if x.ndim != 2 or x.shape[1] != 3:
         raise RequestError(f"a design has 3 values [hub_inertia, thickness, width], got shape {x.shape}")
-    if x.shape[0] == 0:
-        raise RequestError("no designs in the request")
     if x.shape[0] > max_designs:
         raise RequestError(f"{x.shape[0]} designs in one request; at most {max_designs}")
     length = params.link.length
     limits = np.array([MAX_HUB_INERTIA, length, length])
+    lows = np.array([0.0, MIN_SECTION, MIN_SECTION])
     for k, row in enumerate(x):
         where = "" if x.shape[0] == 1 else f" (design {k})"
-        for name, v, hi in zip(DESIGN_NAMES, row, limits):
+        for name, v, lo, hi in zip(DESIGN_NAMES, row, lows, limits):
+            unit = "kg m^2" if name == "hub_inertia" else "m"
             if not math.isfinite(v):
                 raise RequestError(f"{name} must be finite, got {float(v)!r}{where}")
             if v <= 0:
                 raise RequestError(f"{name} must be > 0, got {float(v)!r}{where}")
             if v > hi:
-                unit = "kg m^2" if name == "hub_inertia" else "m"
                 raise RequestError(f"{name} = {float(v)!r} {unit} is not physical for this link (at most {hi:g} {unit}){where}")
+            if v < lo:
+                raise RequestError(f"{name} = {float(v)!r} {unit} is not physical (at least {lo:g} {unit}){where}")
     return x
 
 

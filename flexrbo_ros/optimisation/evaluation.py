@@ -107,7 +107,7 @@ def evaluate_population(
 
     ``skip_reliability`` (K,) bool: designs whose R_f is not computed (reported as NaN).
     ``timings`` (optional dict) accumulates ``model_s`` and ``reliability_s``."""
-    X = validate_designs(X)
+    X = validate_designs(X, params)
     want = list(dict.fromkeys(quantities))
     unknown = [q for q in want if q not in REPORTED]
     if unknown:
@@ -172,7 +172,7 @@ class InProcessEvaluator:
 
     def __call__(self, X) -> dict[str, np.ndarray]:
         want = tuple(self.quantities) if self.quantities is not None else self.spec.required
-        X = validate_designs(X)
+        X = validate_designs(X, self.params)
         skip = None
         can_skip = (self.skip_infeasible_reliability and "reliability" in want and self.quantities is None
                     and self.spec.operational_constraints and not self.spec.reliability_constraint)

@@ -122,10 +122,10 @@ class ManipulatorLimitState:
             raise ValueError(f"uncertainty must be one of {UNCERTAINTY_MODES}, got {uncertainty!r}")
         if fidelity not in FIDELITIES:
             raise ValueError(f"fidelity must be one of {FIDELITIES}, got {fidelity!r}")
-        self.designs = validate_designs(designs)
         self.params = params if params is not None else ManipulatorParameters()
         if not isinstance(self.params, ManipulatorParameters):
             raise TypeError("params must be a ManipulatorParameters")
+        self.designs = validate_designs(designs, self.params)
         self.uncertainty = uncertainty
         self.fidelity = fidelity
         self.model_options = dict(model_options or {})

@@ -48,12 +48,54 @@ def test_evaluate_takes_overrides_and_yaml(capsys, tmp_path):
     (["evaluate", "--design", *DESIGN, "--set", "novalue"], "GROUP.NAME=VALUE"),
     (["evaluate", "--design", *DESIGN, "--params", "/nonexistent.yaml"], "nonexistent"),
     (["simulate", "--design", *DESIGN, "--samples", "0", "--out", "/tmp/x"], "--samples"),
+    # absurd sizes: refused before the model asks for many GiB
+    (["evaluate", "--design", "2e-5", "0.0025", "1e6"], "not physical"),
+    (["evaluate", "--design", "2e-5", "1e-100", "0.029"], "not physical"),
+    (["evaluate", "--design", *DESIGN, "--set", "material.youngs_modulus=7e25"], "grid points"),
+    (["simulate", "--design", *DESIGN, "--dt", "1e-9", "--out", "/tmp/x"], "time steps"),
+    (["evaluate", "--design", *DESIGN, "--sigma-samples", "100000000"], "--sigma-samples"),
+    # a negative number in scientific notation is a value (then refused), not an option
+    (["evaluate", "--design", "-2e-5", "0.0025", "0.029"], "hub_inertia must be > 0"),
+    (["evaluate", "--design", *DESIGN, "--seed", "-1"], "--seed"),
+    (["evaluate", "--design", *DESIGN, "--bogus"], "unrecognized arguments"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("flexrbo: error:") and err.count("\n") == 1 and needle in err
     assert "Traceback" not in err
+
+
+def test_scientific_notation_is_a_number_in_set_and_params(capsys, tmp_path):
+    """YAML 1.1 reads 7e10 as a string; the CLI reads it as the number SI users mean."""
+    y = tmp_path / "p.yaml"
+    y.write_text("material:\n  youngs_modulus: 6e10\nlimits:\n  vibration: 1e-3\n")
+    a = run_json(capsys, "evaluate", "--design", *DESIGN, "--json", "--params", str(y))
+    b = run_json(capsys, "evaluate", "--design", *DESIGN, "--json", "--set", "material.youngs_modulus=6e10",
+                 "--set", "limits.vibration=1e-3")
+    c = run_json(capsys, "evaluate", "--design", *DESIGN, "--json", "--set", "material.youngs_modulus=6.0e+10",
+                 "--set", "limits.vibration=0.001")
+    d = run_json(capsys, "evaluate", "--design", *DESIGN, "--json")
+    assert a == b == c
+    # omega_1 scales with sqrt(E): 6e10 against the default's
+    E0 = ManipulatorParameters().material.youngs_modulus
+    assert a["omega1"] == pytest.approx(d["omega1"] * np.sqrt(6e10 / E0), rel=1e-9)
+
+
+@pytest.mark.parametrize("exc, code, needle", [
+    (MemoryError("Unable to allocate 346. GiB"), 2, "not enough memory (Unable to allocate 346. GiB)"),
+    (OSError(28, "No space left on device"), 2, "No space left on device"),
+])
+def test_resource_errors_are_one_line(capsys, monkeypatch, exc, code, needle):
+    import flexrbo_ros.cli.evaluate as ev
+
+    def boom(args):
+        raise exc
+
+    monkeypatch.setattr(ev, "run", boom)
+    assert main(["evaluate", "--design", *DESIGN]) == code
+    err = capsys.readouterr().err
+    assert err.startswith("flexrbo: error:") and err.count("\n") == 1 and needle in err
 
 
 def test_simulate_writes_histories_with_envelopes_and_plots(capsys, tmp_path):

@@ -56,7 +56,8 @@ def test_optimise_several_bounds_writes_fronts(tmp_path, capsys):
     (["--problem", "II-d", "--min-reliability", "0.5"], "no bound R(l)"),
     (["--problem", "I-a", "--min-reliability", "1.5"], "[0, 1]"),
     (["--problem", "I-a", "--resume"], "--resume needs --out"),
-    (["--problem", "I-a", "--generations", "0"], "generations must be an integer >= 1"),
+    (["--problem", "I-a", "--generations", "0"], "--generations: must be between 1 and"),
+    (["--problem", "I-a", "--population", "3"], "--population: must be between 4 and"),
     (["--problem", "I-a", "--samples", "100"], "not to form"),
 ])
 def test_optimise_bad_input_is_one_line(capsys, argv, message):
