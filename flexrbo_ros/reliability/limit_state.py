@@ -287,7 +287,11 @@ def design_reliability(
     for r, f in zip(res, fres):
         r.evaluations += f.evaluations
         r.iterations = f.iterations
-        note = "" if f.converged else f" (FORM did not converge: {f.message}; sampled around its last iterate)"
+        note = ""
+        if not f.converged:  # a centre that is not the design point: the variance is anyone's guess
+            note = f" (FORM did not converge: {f.message}; sampled around its last iterate; not converged)"
+            r.converged = False
+            r.status = 4
         r.message = f"FORM ({f.evaluations} runs, beta={f.beta:.4g}) then " + r.message + note
     return _annotate(res, ls)
 

@@ -156,7 +156,9 @@ class SamplingResult(_ResultMixin):
         Standard error of the ``P_f`` estimate (see the method for the formula).
     ci95, reliability_ci95
         95 % intervals ``(low, high)`` for ``P_f`` and for the reliability
-        (``reliability_ci95 = (1 - ci95[1], 1 - ci95[0])``).
+        (``reliability_ci95 = (1 - ci95[1], 1 - ci95[0])``, except for importance sampling
+        of the safe domain, where the reliability and its interval are the direct estimate
+        and ``P_f = 1 - reliability``).
     ci_method
         How ``ci95`` was computed: ``"wilson"`` (score interval) or ``"normal"``.
     design_point
@@ -173,6 +175,10 @@ class SamplingResult(_ResultMixin):
     converged, status, message
         ``converged`` is False (``status`` 3) if ``g`` returned non-finite values; those
         samples are counted as failures (conservative) and the count is in ``message``.
+        Importance sampling is also not converged (``status`` 4) when no sample fell in
+        the domain it estimates (its ``ci95`` is then NaN: no information), or, from
+        :func:`~flexrbo_ros.reliability.design_reliability`, when the FORM run that
+        placed its centre did not converge.
     method
         ``"mcs"`` (plain random), ``"lhs"`` or ``"is"``.
     seed

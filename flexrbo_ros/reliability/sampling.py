@@ -92,15 +92,24 @@ def _lhs_normal(rng: np.random.Generator, samples: int, dim: int) -> np.ndarray:
 
 def _sampling_result(*, pf: float, se: float, ci: tuple[float, float], ci_method: str,
                      design_point, n: int, failures: int, calls: int, nonfinite: int,
-                     method: str, seed, message: str) -> SamplingResult:
+                     method: str, seed, message: str, ps: float | None = None,
+                     ps_ci: tuple[float, float] | None = None, informative: bool = True) -> SamplingResult:
+    """``ps``/``ps_ci``: the safe probability and its interval when they were estimated
+    directly (importance sampling of the safe domain): then ``reliability`` and ``beta``
+    come from them, not from ``1 - pf`` (which loses a small ``ps`` to rounding).
+    ``informative`` False (no sample in the estimated domain): not converged."""
     pf = min(max(pf, 0.0), 1.0)
-    ok = nonfinite == 0
-    if not ok:
+    ok = nonfinite == 0 and informative
+    if nonfinite:
         message = (f"limit state returned {nonfinite} non-finite value(s); they were counted "
                    f"as failures (conservative). " + message)
+    if ps is None:
+        rel, beta, rel_ci = 1.0 - pf, float(norm.isf(pf)), (1.0 - float(ci[1]), 1.0 - float(ci[0]))
+    else:
+        rel, beta, rel_ci = float(ps), float(norm.ppf(ps)), (float(ps_ci[0]), float(ps_ci[1]))
     return SamplingResult(
-        beta=float(norm.isf(pf)),
-        reliability=1.0 - pf,
+        beta=beta,
+        reliability=rel,
         failure_probability=pf,
         design_point=design_point,
         importance_factors=None,
@@ -111,11 +120,11 @@ def _sampling_result(*, pf: float, se: float, ci: tuple[float, float], ci_method
         method=method,
         std_error=float(se),
         ci95=(float(ci[0]), float(ci[1])),
-        reliability_ci95=(1.0 - float(ci[1]), 1.0 - float(ci[0])),
+        reliability_ci95=rel_ci,
         samples=int(n),
         failures=int(failures),
         ci_method=ci_method,
-        status=0 if ok else 3,
+        status=0 if ok else (3 if nonfinite else 4),
         seed=_seed_field(seed),
     )
 
@@ -304,18 +313,26 @@ def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, sample
         terms = np.where(counted, np.exp(0.5 * float(c @ c) - v @ c), 0.0)
         p = float(terms.mean())
         se = float(terms.std(ddof=1)) / math.sqrt(samples)
-        lo, hi = max(0.0, p - Z95 * se), min(1.0, p + Z95 * se)
+        hits = int(np.count_nonzero(counted))
+        if hits:
+            lo, hi = max(0.0, p - Z95 * se), min(1.0, p + Z95 * se)
+        else:  # no sample in the domain: the estimate 0 says nothing, nor does a zero-width interval
+            lo, hi = math.nan, math.nan
+        ps = ps_ci = None
         if targets[k] == "failure":
             pf, ci = p, (lo, hi)
         else:
-            pf, ci = 1.0 - p, (max(0.0, 1.0 - hi), min(1.0, 1.0 - lo))
+            pf, ci = 1.0 - p, (1.0 - hi, 1.0 - lo)
+            ps, ps_ci = p, (lo, hi)
         cov = se / p if p > 0 else math.inf
+        what = (f"{targets[k]} probability estimated with coefficient of variation {cov:.3g}" if hits else
+                f"no sample fell in the {targets[k]} domain, so the estimate {p:g} and its interval carry no "
+                f"information (more samples, or a centre nearer the design point); not converged")
         return _sampling_result(
             pf=pf, se=se, ci=ci, ci_method="normal", design_point=_most_probable(v, failed),
             n=samples, failures=failures, calls=calls, nonfinite=int(np.count_nonzero(bad)),
-            method="is", seed=seeds[k],
-            message=(f"is: {failures} failures in {samples} samples, {targets[k]} probability "
-                     f"estimated with coefficient of variation {cov:.3g}"),
+            method="is", seed=seeds[k], ps=ps, ps_ci=ps_ci, informative=hits > 0,
+            message=f"is: {failures} failures in {samples} samples, {what}",
         )
 
     return _evaluate_stacked(g_batch, K, samples, draw, finish, batch_rows)

@@ -182,6 +182,27 @@ def test_importance_sampling_of_the_safe_probability_when_the_mean_fails():
     assert r.ci95[0] <= exact <= r.ci95[1] and r.ci95[1] <= 1.0
 
 
+def test_importance_sampling_of_a_tiny_safe_probability_keeps_it():
+    """beta = -10: R = Phi(-10) = 7.6e-24 is estimated directly; 1 - (1 - R) would be 0."""
+    beta = -10.0
+    center = beta * A / 3.0
+    r = importance_sampling(linear(beta), 3, center, 2000, seed=4, target="safe")
+    exact = norm.cdf(beta)
+    assert r.converged and r.reliability > 0
+    assert abs(r.reliability - exact) <= 4 * r.std_error and r.std_error < 0.1 * exact
+    assert r.reliability_ci95[0] <= exact <= r.reliability_ci95[1]
+    assert r.beta == pytest.approx(beta, abs=0.05)  # from R, not from 1 - P_f (which is -inf here)
+
+
+def test_importance_sampling_without_a_sample_in_the_domain_is_not_converged():
+    """2 samples around the origin for beta = 4: none fails (P = 3e-5 each), so there is no
+    estimate: not converged, no interval (NaN), never a zero-width [0, 0]."""
+    r = importance_sampling(linear(4.0), 3, np.zeros(3), 2, seed=0)
+    assert r.failures == 0
+    assert not r.converged and r.status == 4 and "no sample" in r.message
+    assert np.isnan(r.ci95[0]) and np.isnan(r.ci95[1])
+
+
 def test_importance_sampling_batch_equals_separate_calls():
     betas = [1.0, 3.0, 2.0]
     centers = np.array([b * A / 3.0 for b in betas])
