@@ -96,8 +96,8 @@ def run(args: argparse.Namespace) -> int:
 
     from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
     from flexrbo_ros.optimisation.evaluation import EvaluationSettings
-    from flexrbo_ros.optimisation.output import (checkpoint_path, plot_fronts_by_bound, result_json,
-                                                 write_outputs)
+    from flexrbo_ros.optimisation.output import (BOUND_PLOTS, checkpoint_path, clear_run_files,
+                                                 plot_fronts_by_bound, result_json, write_outputs)
     from flexrbo_ros.optimisation.problems import problem_spec
 
     spec = problem_spec(args.problem)
@@ -111,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
     evaluation = EvaluationSettings(method=args.method, samples=args.samples, seed=args.reliability_seed,
                                     uncertainty=args.uncertainty, fidelity=args.fidelity)
     out = Path(args.out) if args.out else None
+    if out is not None and len(specs) > 1:
+        clear_run_files(out, BOUND_PLOTS)  # drawn anew at the end (or not at all with --no-plots)
     results = []
     for s in specs:
         folder = None
@@ -120,6 +122,12 @@ def run(args: argparse.Namespace) -> int:
         ckpt = checkpoint_path(folder) if folder is not None else None
         if args.resume and ckpt is not None and not ckpt.exists():
             print(f"flexrbo: no checkpoint in {folder}; starting {s.label} afresh", file=sys.stderr)
+        if folder is not None and not (args.resume and ckpt.exists()):
+            removed = clear_run_files(folder)  # a fresh run: nothing of an earlier one stays beside it
+            if removed:
+                print(f"flexrbo: {s.label}: removed the results of an earlier run in {folder} "
+                      f"({', '.join(p.name for p in removed)}); --resume continues a run instead",
+                      file=sys.stderr)
         bar = ProgressBar(s.label)
         try:
             res = optimise(s, params=params, evaluation=evaluation, settings=settings, checkpoint=ckpt,

@@ -387,7 +387,7 @@ class OptimiserNode(Node):
                 cancel: Callable[[], bool] | None = None):
         """Run a validated job; returns (result, output paths)."""
         from flexrbo_ros.optimisation.driver import optimise
-        from flexrbo_ros.optimisation.output import checkpoint_path, write_outputs
+        from flexrbo_ros.optimisation.output import checkpoint_path, clear_run_files, write_outputs
         from flexrbo_ros.optimisation.problems import REPORTED
 
         self.pool.settings = self._pool_settings()
@@ -397,6 +397,10 @@ class OptimiserNode(Node):
         os.makedirs(job.output_dir, exist_ok=True)
         ckpt = checkpoint_path(job.output_dir)
         log = self.get_logger().info
+        if not (job.resume and ckpt.exists()):  # a fresh run: nothing of an earlier one stays beside it
+            removed = clear_run_files(job.output_dir)
+            if removed:
+                log(f"removed the results of an earlier run in {job.output_dir}: {', '.join(p.name for p in removed)}")
         evaluator = RemoteEvaluator(self.pool, job.spec, job.evaluation, n_chunks=chunks, cancel=cancel, log=log)
         final = RemoteEvaluator(self.pool, job.spec, job.evaluation, quantities=REPORTED,
                                 skip_infeasible_reliability=False, n_chunks=1, cancel=cancel, log=log)

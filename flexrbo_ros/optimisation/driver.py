@@ -281,8 +281,8 @@ def load_checkpoint(path: Path, problem: RBDOProblem) -> dict:
     try:
         with open(path, "rb") as f:
             state = _Unpickler(f, problem).load()
-    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError) as exc:
-        raise ValueError(f"cannot read checkpoint {path}: {exc}") from None
+    except Exception as exc:  # a damaged or foreign file fails in many ways inside pickle
+        raise ValueError(f"cannot read checkpoint {path}: {type(exc).__name__}: {exc}") from None
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path} is not a flexrbo optimisation checkpoint (format {CHECKPOINT_FORMAT})")
     return state

@@ -136,11 +136,32 @@ def plot_hypervolume(results: Iterable[OptimisationResult], path) -> None:
     plt.close(fig)
 
 
+#: every file a run writes into its folder (the checkpoint included)
+RUN_FILES = (RESULT_JSON, SOLUTIONS_CSV, HISTORY_CSV, FRONT_PNG, HYPERVOLUME_PNG, CHECKPOINT)
+#: what a run with several bounds R(l) writes beside its R<value>/ folders
+BOUND_PLOTS = ("fronts.png", "optima.png")
+
+
+def clear_run_files(out_dir, names: Iterable[str] = RUN_FILES) -> list[Path]:
+    """Remove the files an earlier run left in ``out_dir`` (before a fresh run, so that a
+    folder never mixes two runs); returns those removed."""
+    removed = []
+    for name in names:
+        p = Path(out_dir) / name
+        if p.is_file():
+            p.unlink()
+            removed.append(p)
+    return removed
+
+
 def write_outputs(result: OptimisationResult, out_dir, *, plots: bool = True) -> dict[str, Path]:
     """result.json, solutions.csv, history.csv and (two objectives) front.png,
-    hypervolume.png into ``out_dir``; returns the paths."""
+    hypervolume.png into ``out_dir``; returns the paths. Without ``plots``, plots of an
+    earlier run are removed."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    if not plots:
+        clear_run_files(out, (FRONT_PNG, HYPERVOLUME_PNG))
     paths = {"json": out / RESULT_JSON, "csv": out / SOLUTIONS_CSV, "history": out / HISTORY_CSV}
     atomic_write_json(paths["json"], result_json(result))
     atomic_write_text(paths["csv"], solutions_csv(result))
@@ -163,5 +184,5 @@ def checkpoint_path(out_dir) -> Path:
     return Path(out_dir) / CHECKPOINT
 
 
-__all__ = ["write_outputs", "result_json", "solutions_csv", "history_csv", "plot_front",
+__all__ = ["write_outputs", "clear_run_files", "RUN_FILES", "BOUND_PLOTS", "result_json", "solutions_csv", "history_csv", "plot_front",
            "plot_fronts_by_bound", "plot_hypervolume", "checkpoint_path", "CHECKPOINT"]

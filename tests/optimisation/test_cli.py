@@ -43,6 +43,31 @@ def test_optimise_json_files_and_resume(tmp_path, capsys):
     assert rc == 0 and json.loads(stdout)["solutions"] == doc["solutions"]
 
 
+def test_a_fresh_run_leaves_nothing_of_an_earlier_one(tmp_path, capsys):
+    """A run into a used folder without --resume replaces every file of the earlier run
+    (here a different problem, then --no-plots): no stale plot, checkpoint or result."""
+    out = tmp_path / "run"
+    rc, _, err = _run(capsys, "optimise", "--problem", "II-d", "--population", "8", "--generations", "2",
+                      "--out", str(out))
+    assert rc == 0, err
+    assert (out / "front.png").is_file()
+    rc, stdout, err = _run(capsys, "optimise", "--problem", "I-b", "--population", "8", "--generations", "3",
+                           "--out", str(out), "--no-plots", "--json")
+    assert rc == 0, err
+    assert "removed the results of an earlier run" in err
+    assert not (out / "front.png").exists() and not (out / "hypervolume.png").exists()
+    assert json.loads((out / "result.json").read_text())["problem"]["name"] == "I-b"
+    assert len(list(csv.DictReader((out / "history.csv").open()))) == 3
+
+
+def test_a_damaged_checkpoint_is_named_in_one_line(tmp_path, capsys):
+    (tmp_path / "checkpoint.pkl").write_bytes(b"garbage\n")
+    rc, _, err = _run(capsys, "optimise", "--problem", "I-b", "--population", "8", "--generations", "2",
+                      "--out", str(tmp_path), "--resume")
+    assert rc == 2 and err.count("\n") == 1
+    assert err.startswith("flexrbo: error: cannot read checkpoint") and "checkpoint.pkl" in err
+
+
 def test_optimise_several_bounds_writes_fronts(tmp_path, capsys):
     rc, stdout, err = _run(capsys, "optimise", "--problem", "III-h", "--min-reliability", "0", "0.3",
                            "--population", "8", "--generations", "3", "--out", str(tmp_path))
