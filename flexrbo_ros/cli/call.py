@@ -35,19 +35,26 @@ import sys
 import time
 
 from flexrbo_ros.cli.common import (CLIError, add_design_argument, add_fidelity_argument, add_uncertainty_argument,
-                                     print_json, print_table, reliability_rows)
+                                     print_json, print_table, reliability_rows, seconds)
 
 NAMESPACE = "/flexrbo"
 REFUSED = 1
 NO_ANSWER = 3
 #: [s] longest wait for a server to show up in the graph (discovery takes about a second)
 DISCOVERY_WAIT = 15.0
+#: [s] an action server absent from the graph this long while a goal runs is taken as gone
+SERVER_GONE_S = 3.0
+
+
+class ServerGone(ConnectionError):
+    """The server of a running request left the ROS graph."""
 
 
 def _common(p: argparse.ArgumentParser, timeout: float) -> None:
     p.add_argument("--json", action="store_true", help="print the answer as JSON (strict; NaN as null)")
-    p.add_argument("--timeout", type=float, default=timeout, metavar="S",
-                   help=f"give up after S seconds without an answer (default {timeout:g})")
+    p.add_argument("--timeout", type=seconds, default=timeout, metavar="S",
+                   help=f"give up after S seconds without an answer (default {timeout:g}"
+                   + ("; 0: no limit)" if timeout == 0 else ")"))
     p.add_argument("--namespace", default=NAMESPACE, help="namespace of the suite (default /flexrbo)")
 
 
@@ -116,19 +123,23 @@ def _find_server(session, wanted: str, timeout: float) -> str:
     """The EvaluateDesigns server's node path (``/flexrbo/reliability_1``)."""
     from flexrbo_ros.nodes.rosutil import EVALUATE_DESIGNS_TYPE
 
+    ns = session.namespace.rstrip("/")
+    wanted = wanted.rstrip("/")
+    if wanted.endswith("/evaluate_designs") or wanted.endswith("/evaluate_reliability"):
+        wanted = wanted.rsplit("/", 1)[0]  # a service name: its node
     deadline = time.monotonic() + min(max(timeout, 0.1), DISCOVERY_WAIT)
     while True:
         found = sorted(n for n, t in session.node.get_service_names_and_types() if EVALUATE_DESIGNS_TYPE in t)
         nodes = [n.rsplit("/", 1)[0] for n in found]
-        if wanted:
-            match = [n for n in nodes if n == wanted or n.rsplit("/", 1)[-1] == wanted
-                     or n == f"{session.namespace.rstrip('/')}/{wanted}"]
-            if match:
-                return match[0]
-        elif nodes:
-            return nodes[0]
+        if wanted.startswith("/"):  # a full node path, in any namespace
+            match = [n for n in nodes if n == wanted]
+        else:  # a node name (or a relative path) in --namespace
+            match = [n for n in nodes if n == f"{ns}/{wanted}" or (not wanted and n.rsplit("/", 1)[0] == ns)]
+        if match:
+            return match[0]
         if time.monotonic() > deadline:
-            raise TimeoutError("no reliability server" + (f" named {wanted!r}" if wanted else "")
+            where = f" in namespace {ns or '/'}" if not wanted.startswith("/") else ""
+            raise TimeoutError("no reliability server" + (f" named {wanted!r}" if wanted else "") + where
                                + " found (is 'flexrbo up' running in this ROS domain?)")
         session.spin_once(0.1)
 
@@ -141,9 +152,39 @@ def _call(session, srv_type, name: str, request, timeout: float):
             raise TimeoutError(f"service {name} not available")
         session.spin_once(0.1)
     fut = client.call_async(request)
-    if not session.wait(fut, max(0.1, deadline - time.monotonic())):
-        raise TimeoutError(f"no answer from {name} within {timeout:g} s")
+    gone_since = None
+    while not session.wait(fut, min(0.5, max(0.1, deadline - time.monotonic()))):
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"no answer from {name} within {timeout:g} s")
+        if client.service_is_ready():
+            gone_since = None
+        elif gone_since is None:
+            gone_since = time.monotonic()
+        elif time.monotonic() - gone_since > SERVER_GONE_S:
+            client.remove_pending_request(fut)
+            raise ServerGone(f"the server of {name} is gone (it stopped before answering)")
     return fut.result()
+
+
+UINT32_MAX = 2**32 - 1
+INT64_MAX = 2**63 - 1
+
+
+def _check_int(flag: str, value: int, lo: int, hi: int) -> int:
+    """``value`` if ``lo <= value <= hi`` (the request field's range), else a CLIError: a
+    message field would otherwise wrap it silently or fail with a traceback."""
+    if not lo <= value <= hi:
+        raise CLIError(f"{flag} must be between {lo} and {hi}, got {value}")
+    return value
+
+
+def _check_request_ints(args) -> None:
+    """The integer options of the reliability and designs requests."""
+    _check_int("--samples", args.samples, 0, UINT32_MAX)
+    _check_int("--seed", args.seed, -1, INT64_MAX)
+    if hasattr(args, "sigma_samples"):
+        _check_int("--sigma-samples", args.sigma_samples, 0, UINT32_MAX)
+        _check_int("--sigma-seed", args.sigma_seed, -1, INT64_MAX)
 
 
 def _design_msg(x):
@@ -164,11 +205,10 @@ def _reliability(args, s) -> int:
     from flexrbo_ros.nodes import conversions as cv
     from flexrbo_ros.nodes.rosutil import to_dict
 
+    _check_request_ints(args)
     server = _find_server(s, args.server, args.timeout)
-    req = EvaluateReliability.Request(design=_design_msg(args.design), method=args.method, samples=max(0, args.samples),
+    req = EvaluateReliability.Request(design=_design_msg(args.design), method=args.method, samples=args.samples,
                                       seed=args.seed, fidelity=args.fidelity, uncertainty=args.uncertainty)
-    if args.samples < 0:
-        raise CLIError("--samples must be >= 0")
     res = _call(s, EvaluateReliability, f"{server}/evaluate_reliability", req, args.timeout)
     if not res.success:
         return _refused(res.message)
@@ -189,8 +229,7 @@ def _designs(args, s) -> int:
     from flexrbo_ros.nodes import conversions as cv
     from flexrbo_ros.nodes.rosutil import to_dict
 
-    if args.samples < 0 or args.sigma_samples < 0:
-        raise CLIError("--samples and --sigma-samples must be >= 0")
+    _check_request_ints(args)
     server = _find_server(s, args.server, args.timeout)
     req = EvaluateDesigns.Request(designs=[_design_msg(x) for x in args.design], compute_reliability=args.reliability,
                                   method=args.method, samples=args.samples, seed=args.seed, fidelity=args.fidelity,
@@ -199,7 +238,7 @@ def _designs(args, s) -> int:
     res = _call(s, EvaluateDesigns, f"{server}/evaluate_designs", req, args.timeout)
     if not res.success:
         return _refused(res.message)
-    recs = [cv.objectives_record(to_dict(o)) for o in res.objectives]
+    recs = [cv.objectives_record(to_dict(o), with_reliability=args.reliability) for o in res.objectives]
     if args.json:
         print_json(recs)
         return 0
@@ -210,7 +249,7 @@ def _designs(args, s) -> int:
         vals = list(r["design"]) + [r[q] for q in names] + [r["constraints"]["h1"], r["constraints"]["h2"]]
         row = [f"{v:12.5g}" for v in vals] + [f"{str(r['feasible']):>12}"]
         if args.reliability:
-            row += [f"{r.get('reliability', float('nan')):12.5g}",
+            row += [f"{(r.get('reliability') if r.get('reliability') is not None else float('nan')):12.5g}",
                     f"{(r.get('beta') if r.get('beta') is not None else float('nan')):12.5g}"]
         print("  ".join(row))
     print(f"# {res.message} ({server})")
@@ -275,13 +314,30 @@ def send_goal(session, goal, *, timeout: float = 0.0, on_feedback=None, on_accep
     if on_accepted is not None:
         on_accepted(handle)
     rf = handle.get_result_async()
+    gone_since = None
     while not rf.done():
         if time.monotonic() > deadline:
             handle.cancel_goal_async()
             raise TimeoutError(f"no result within {timeout:g} s (goal cancelled)")
         session.spin_once(0.1)
+        # the optimiser vanished from the graph (killed, or its 'flexrbo up' stopped)
+        if client.server_is_ready():
+            gone_since = None
+        elif gone_since is None:
+            gone_since = time.monotonic()
+        elif time.monotonic() - gone_since > SERVER_GONE_S:
+            raise ServerGone(f"the action server {name} is gone (the optimiser stopped before answering); "
+                             f"a checkpoint, if one was written, is in the goal's output folder")
     out = rf.result()
     return out.status, out.result
+
+
+def cancel_goal(session, handle, timeout: float = 5.0) -> bool:
+    """Ask the optimiser to cancel ``handle``'s goal; True if it acknowledged in time."""
+    fut = handle.cancel_goal_async()
+    if not session.wait(fut, timeout):
+        return False
+    return bool(fut.result().goals_canceling)
 
 
 def _optimise(args, s) -> int:
@@ -289,9 +345,13 @@ def _optimise(args, s) -> int:
 
     bounds = args.min_reliability if args.min_reliability is not None else [0.0]
     results = []
+    if args.samples is not None:
+        _check_int("--samples", args.samples, 2, UINT32_MAX)
+    _check_int("--population", args.population, 1, UINT32_MAX)
+    _check_int("--generations", args.generations, 1, UINT32_MAX)
+    _check_int("--seed", args.seed, 0, INT64_MAX)
+    _check_int("--reliability-seed", args.reliability_seed, 0, INT64_MAX)
     for r in bounds:
-        if args.samples is not None and args.samples < 2:
-            raise CLIError("--samples must be >= 2")
         out = args.out
         if out and len(bounds) > 1:
             out = f"{out.rstrip('/')}/R{r:g}"
@@ -307,10 +367,13 @@ def _optimise(args, s) -> int:
                                        on_accepted=lambda h: handle_holder.setdefault("h", h))
         except KeyboardInterrupt:
             h = handle_holder.get("h")
+            what = "interrupted (Ctrl-C) before the goal was accepted"
             if h is not None:  # Ctrl-C cancels the goal (the optimiser keeps its checkpoint)
-                fut = h.cancel_goal_async()
-                s.wait(fut, 5.0)
-                print("flexrbo: goal cancelled", file=sys.stderr)
+                what = ("interrupted (Ctrl-C): goal cancelled" if cancel_goal(s, h) else
+                        "interrupted (Ctrl-C): the optimiser did not acknowledge the cancel request within 5 s")
+            print(f"flexrbo: {what}", file=sys.stderr)
+            if args.json:
+                print_json({"success": False, "message": what})
             raise
         finally:
             bar.close()
@@ -347,6 +410,6 @@ def run(args: argparse.Namespace) -> int:
     with Session("flexrbo_call", namespace=args.namespace) as s:
         try:
             return handler(args, s)
-        except TimeoutError as exc:
+        except (TimeoutError, ServerGone) as exc:
             print(f"flexrbo: error: {exc}", file=sys.stderr)
             return NO_ANSWER

@@ -277,6 +277,12 @@ def run(args: argparse.Namespace) -> int:
         if not os.path.isfile(args.config):
             raise CLIError(f"no such parameter file: {args.config}")
         ros_args += ["--params-file", worker_config(args.config, args.workers, tempfile.mkdtemp(prefix="flexrbo-up-"))]
+    if args.params or args.overrides:  # the nodes read them the same way: refuse bad ones here, once
+        from flexrbo_ros.cli.common import model_parameters
+
+        model_parameters(args)
+    if args.workers == 0 and args.no_simulator and args.no_optimiser:
+        raise CLIError("nothing to start: --workers 0 with --no-simulator and --no-optimiser")
     ros_args += model_ros_args(args.params, args.overrides)
     out_lock = threading.Lock()
 

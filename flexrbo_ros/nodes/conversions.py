@@ -191,13 +191,13 @@ def _samples(method: str, samples: Any, defaults: ServiceDefaults, K: int) -> in
     return samples
 
 
-def _seed(seed: Any, defaults: ServiceDefaults) -> int:
+def _seed(seed: Any, defaults: ServiceDefaults, field: str = "seed") -> int:
     if not _is_int(seed):
-        raise RequestError(f"seed must be an integer, got {_show(seed)}")
+        raise RequestError(f"{field} must be an integer, got {_show(seed)}")
     if seed == -1:
         return int(defaults.seed)
     if seed < 0:
-        raise RequestError(f"seed must be >= 0, or -1 for the node default, got {seed}")
+        raise RequestError(f"{field} must be >= 0, or -1 for the node default, got {seed}")
     return int(seed)
 
 
@@ -247,7 +247,7 @@ def designs_query(designs: Any, compute_reliability: Any = False, method: Any = 
         raise RequestError(f"{len(rq.designs)} designs x {n_s} sigma samples is more than this node allows "
                            f"({defaults.max_total_samples} in one request)")
     return DesignsQuery(rq.designs, bool(compute_reliability), rq, n_s,
-                        _seed(sigma_seed, ServiceDefaults(seed=defaults.sigma_seed)),
+                        _seed(sigma_seed, ServiceDefaults(seed=defaults.sigma_seed), "sigma_seed"),
                         tuple(q for q in QUANTITIES if q in wanted) or QUANTITIES,
                         bool(skip_infeasible_reliability))
 
@@ -359,9 +359,11 @@ def quantities_of(objectives: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarr
     return out
 
 
-def objectives_record(fields: Mapping[str, Any]) -> dict[str, Any]:
+def objectives_record(fields: Mapping[str, Any], with_reliability: bool = False) -> dict[str, Any]:
     """Objectives message fields -> the record of ``Objectives.records()`` (the JSON of
-    ``flexrbo evaluate``), with ``reliability``/``beta`` added when they were computed."""
+    ``flexrbo evaluate``), with ``reliability``/``beta``/``model_evaluations`` added when
+    they were computed, or always with ``with_reliability`` (None where not finite, e.g.
+    a design whose reliability was skipped)."""
     out: dict[str, Any] = {"design": design_of(fields["design"])}
     for name in ("mass", "actuator_power", "sigma_omega1", "static_tip_deflection", "omega1", "omega2",
                  "residual_vibration"):
@@ -370,8 +372,8 @@ def objectives_record(fields: Mapping[str, Any]) -> dict[str, Any]:
     out["within_bounds"] = bool(fields["within_bounds"])
     out["constraints"] = {"h1": float(fields["h1"]), "h2": float(fields["h2"])}
     rel = float(fields["reliability"])
-    if math.isfinite(rel):
-        out["reliability"] = rel
+    if math.isfinite(rel) or with_reliability:
+        out["reliability"] = _jsonable_float(rel)
         out["beta"] = _jsonable_float(fields["beta"])
         out["model_evaluations"] = int(fields["model_evaluations"])
     return out
@@ -470,7 +472,7 @@ def optimise_job(problem: Any, min_reliability: Any = 0.0, population: Any = 0, 
         method = _resolve_str("method", method, "form", METHODS)
         evaluation = EvaluationSettings(
             method=method, samples=(int(samples) or None) if method != "form" else None,
-            seed=_seed(reliability_seed, ServiceDefaults(seed=0)),
+            seed=_seed(reliability_seed, ServiceDefaults(seed=0), "reliability_seed"),
             uncertainty=_resolve_str("uncertainty", uncertainty, "lumped", UNCERTAINTY_MODES),
             fidelity=_resolve_str("fidelity", fidelity, "linear", FIDELITIES))
     except RequestError:

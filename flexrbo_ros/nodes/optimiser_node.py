@@ -34,6 +34,7 @@ import queue
 import sys
 import threading
 import time
+import traceback
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
@@ -95,6 +96,12 @@ class ServerPool:
         self.slow: set[str] = set()  #: overtaken by a backup, not heard of since
         self.time_per_design: float | None = None  #: running estimate [s]
         self.last_report: BatchReport | None = None
+        #: set when the node shuts down: a batch in flight stops at once (Cancelled)
+        self.stopping = threading.Event()
+
+    def _check_stopping(self) -> None:
+        if self.stopping.is_set():
+            raise Cancelled("the optimiser is shutting down")
 
     # -- discovery ------------------------------------------------------------------------
     def names_in_graph(self) -> list[str]:
@@ -121,6 +128,7 @@ class ServerPool:
         after the servers does not see only some of them."""
         deadline = time.monotonic() + timeout
         while True:
+            self._check_stopping()
             found = self.ready()
             if found and settle > 0:
                 t_settle = time.monotonic() + settle
@@ -168,6 +176,7 @@ class ServerPool:
         while not g.complete:
             if g.failed:
                 break
+            self._check_stopping()
             try:
                 token, fut = answers.get(timeout=0.05)
             except queue.Empty:
@@ -376,6 +385,13 @@ class OptimiserNode(Node):
     def _on_goal(self, goal_request) -> GoalResponse:
         return GoalResponse.ACCEPT  # validated in _execute, so that a refusal carries its reason
 
+    def prepare_shutdown(self, wait_s: float = 5.0) -> None:
+        """Stop a goal in flight (its batch raises Cancelled; the checkpoint keeps the
+        generations done) and wait up to ``wait_s`` for it, before the handles go."""
+        self.pool.stopping.set()
+        if self._busy.acquire(timeout=wait_s):
+            self._busy.release()
+
     def _on_cancel(self, goal_handle) -> CancelResponse:
         self.get_logger().info("cancel requested: stopping after the current generation")
         return CancelResponse.ACCEPT
@@ -436,14 +452,22 @@ class OptimiserNode(Node):
                 goal_handle.publish_feedback(fb)
 
             res, files = self.run_job(job, progress=progress, cancel=lambda: goal_handle.is_cancel_requested)
-        except (BatchFailed, Cancelled, ValueError) as exc:
-            self.get_logger().error(f"{job.spec.label} failed: {exc}")
+        except (BatchFailed, Cancelled, ValueError, OSError) as exc:  # OSError: e.g. output_dir not writable
+            (self.get_logger().warning if self.pool.stopping.is_set() else self.get_logger().error)(
+                f"{job.spec.label} stopped: {exc}")
             if goal_handle.is_cancel_requested:
                 goal_handle.canceled()
             else:
                 goal_handle.abort()
             result.success = False
-            result.message = f"{exc} (the checkpoint in {job.output_dir} keeps the generations done: resume=true)"
+            result.message = (f"{exc}" if isinstance(exc, OSError) else
+                              f"{exc} (the checkpoint in {job.output_dir} keeps the generations done: resume=true)")
+            return result
+        except Exception as exc:  # a bug: the client still gets a reason, and the node serves on
+            self.get_logger().error(f"{job.spec.label} failed: {type(exc).__name__}: {exc}\n{traceback.format_exc()}")
+            goal_handle.abort()
+            result.success = False
+            result.message = f"internal error: {type(exc).__name__}: {exc} (see the optimiser's log)"
             return result
         finally:
             self._busy.release()
@@ -477,7 +501,7 @@ class OptimiserNode(Node):
         try:
             job = self.job_from({k: self.get_parameter(k).value for k in self.GOAL_FIELDS})
             res, files = self.run_job(job)
-        except (cv.RequestError, BatchFailed, ValueError) as exc:
+        except (cv.RequestError, BatchFailed, ValueError, OSError) as exc:
             print(f"optimiser_node: error: {exc}", file=sys.stderr, flush=True)
             return 1
         finally:

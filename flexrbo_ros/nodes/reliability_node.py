@@ -20,8 +20,8 @@ condition, which wakes the executor to resume the awaiting coroutine.
 
 Parameters (declared with descriptors; the request fields that are empty or 0 take
 these): ``method``, ``samples``, ``seed``, ``fidelity``, ``uncertainty``,
-``sigma_samples``, ``sigma_seed``; limits ``max_samples``, ``max_designs``,
-``max_total_samples``; read-only ``max_concurrent``, ``model_threads`` (threads of a
+``sigma_samples``, ``sigma_seed``; read-only: the limits ``max_samples``, ``max_designs``,
+``max_total_samples`` (so no client can lift them), ``max_concurrent``, ``model_threads`` (threads of a
 large model call, default 1: workers usually share the machine's cores), ``model_file``
 (YAML of model parameters, as ``--params``) and ``model_overrides`` (``group.name=value``
 strings, as ``--set``).
@@ -30,6 +30,7 @@ strings, as ``--set``).
 from __future__ import annotations
 
 import concurrent.futures
+import os
 import sys
 import threading
 import time
@@ -37,6 +38,7 @@ from dataclasses import replace
 from typing import Any, Callable
 
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
@@ -72,9 +74,14 @@ class ReliabilityNode(Node):
                 constraints="one of lumped, field")
         declare(self, "sigma_samples", d.sigma_samples, "default n_s, samples of sigma_omega1", lo=2, hi=10**9)
         declare(self, "sigma_seed", d.sigma_seed, "default seed of the sigma_omega1 samples", lo=0)
-        declare(self, "max_samples", d.max_samples, "most samples per design a request may ask for", lo=2)
-        declare(self, "max_designs", d.max_designs, "most designs in one EvaluateDesigns request", lo=1)
-        declare(self, "max_total_samples", d.max_total_samples, "most designs x samples in one request", lo=2)
+        # the limits protect the server from its clients: set at start-up (parameter file or
+        # --ros-args), not by any client through ~/set_parameters
+        declare(self, "max_samples", d.max_samples, "most samples per design a request may ask for", lo=2,
+                read_only=True)
+        declare(self, "max_designs", d.max_designs, "most designs in one EvaluateDesigns request", lo=1,
+                read_only=True)
+        declare(self, "max_total_samples", d.max_total_samples, "most designs x samples in one request", lo=2,
+                read_only=True)
         self.max_concurrent = declare(self, "max_concurrent", 2, "evaluations computed at the same time "
                                       "(threads); more requests wait, refusals never do", read_only=True, lo=1, hi=64)
         self.model_threads = declare(self, "model_threads", 1, "threads of each large model call of this process "
@@ -93,6 +100,7 @@ class ReliabilityNode(Node):
         self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=self.max_concurrent,
                                                            thread_name_prefix="evaluation")
         self._wake = self.create_guard_condition(lambda: None)
+        self._closing = threading.Event()
         self._lock = threading.Lock()
         self.served = 0
         self.refused = 0
@@ -133,12 +141,17 @@ class ReliabilityNode(Node):
         done: Future = Future()
 
         def finished(cf: concurrent.futures.Future) -> None:
+            if self._closing.is_set():
+                return  # the node is going away: nobody awaits this answer any more
             exc = cf.exception()
             if exc is not None:
                 done.set_exception(exc)
             else:
                 done.set_result(cf.result())
-            self._wake.trigger()  # wake the executor: it resumes the awaiting coroutine
+            try:
+                self._wake.trigger()  # wake the executor: it resumes the awaiting coroutine
+            except InvalidHandle:  # destroyed between the check above and here
+                pass
 
         self._pool.submit(fn, *args).add_done_callback(finished)
         return await done
@@ -198,14 +211,24 @@ class ReliabilityNode(Node):
         self.get_logger().debug(response.message)
         return response
 
-    def destroy_node(self) -> None:
+    def prepare_shutdown(self) -> None:
+        """Computations in flight are abandoned (their answers could not be sent)."""
+        self._closing.set()
         self._pool.shutdown(wait=False, cancel_futures=True)
+
+    def destroy_node(self) -> None:
+        self.prepare_shutdown()
         super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
     # executor threads: the coroutines only validate and await, so a few threads suffice
-    return spin_node(ReliabilityNode, threads=4, args=args)
+    code = spin_node(ReliabilityNode, threads=4, args=args)
+    # the node and rclpy are shut down; a computation still running in the pool (a long
+    # MCS) would hold the interpreter's exit until it ends, for an answer nobody can get
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ import math
 import os
 import signal
 import sys
+import time
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -56,12 +57,22 @@ def declare(node: Node, name: str, default: Any, description: str, *, read_only:
     desc = ParameterDescriptor(name=name, description=description, read_only=read_only,
                                additional_constraints=constraints)
     if isinstance(default, list):
+        # rclpy cannot declare a string array with an empty default (it types [] as a
+        # byte array), and an uninitialised parameter makes ~/get_parameters answer
+        # nothing at all (ros2 param dump fails): declare it by type, give it the default
+        # if no override set it, and only then make it read-only
         desc.type = ParameterType.PARAMETER_STRING_ARRAY
-        p = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, desc)
+        writable = ParameterDescriptor(name=name, description=description, read_only=False,
+                                       additional_constraints=constraints, type=desc.type)
+        p = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, writable)  # rclpy keeps this object
         try:
             value = p.value
         except ParameterUninitializedException:
             value = None
+        if value is None:
+            node.set_parameters([Parameter(name, Parameter.Type.STRING_ARRAY, [str(v) for v in default])])
+        if read_only:
+            node.set_descriptor(name, desc)
         return list(default) if value is None else list(value)
     desc.type = _PTYPES[type(default)]
     if lo is not None or hi is not None:
@@ -190,8 +201,9 @@ def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence
     ``threads`` 0: a SingleThreadedExecutor; else a MultiThreadedExecutor with that many
     threads. ``after(node, executor)``, if given, runs instead of spinning until stopped
     and returns the exit status (the headless optimiser). SIGINT and SIGTERM both stop
-    the node cleanly (exit status 0). ``make_node`` may raise ``ValueError`` for bad
-    parameters: the message is printed, exit status 2.
+    the node cleanly (exit status 0): first ``node.prepare_shutdown()`` if the node has
+    one (to stop work in flight), then the executor, the node and rclpy. ``make_node`` may raise ``ValueError`` for bad
+    parameters or ``OSError`` for an unreadable file: the message is printed, exit status 2.
     """
     keep_freed_memory()  # the model's temporaries stay mapped between requests (flexrbo_ros.allocator)
     argv = list(sys.argv if args is None else args)
@@ -208,11 +220,13 @@ def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence
             spin_until_stopped(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
+    except (ValueError, OSError) as exc:  # bad parameters, an unreadable model_file
         print(f"{os.path.basename(argv[0]) if argv else 'node'}: error: {exc}", file=sys.stderr)
         code = 2
     finally:
         try:
+            if node is not None and hasattr(node, "prepare_shutdown"):
+                node.prepare_shutdown()  # let work in flight stop while the node's handles are valid
             executor.shutdown(timeout_sec=2.0)
             if node is not None:
                 node.destroy_node()
@@ -254,8 +268,14 @@ class Session:
                 rclpy.shutdown()
 
     def wait(self, future, timeout: float | None) -> bool:
-        """Spin until ``future`` is done or ``timeout`` seconds pass; True if done."""
-        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+        """Spin until ``future`` is done or ``timeout`` seconds pass (None: no limit); True
+        if done. Spins in slices of :data:`SPIN_PERIOD`, so Ctrl-C is handled at once."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not future.done():
+            left = SPIN_PERIOD if deadline is None else min(SPIN_PERIOD, deadline - time.monotonic())
+            if left <= 0:
+                break
+            self.executor.spin_until_future_complete(future, timeout_sec=left)
         return future.done()
 
     def spin_once(self, timeout: float) -> None:

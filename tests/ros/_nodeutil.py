@@ -136,6 +136,19 @@ class RosClient:
         return self.call(c, req).results
 
 
+    def all_parameters(self, node_name: str) -> dict:
+        """Every parameter of ``node_name`` by ~/list_parameters and ~/get_parameters (what
+        ``ros2 param dump`` does): name -> ParameterValue."""
+        from rcl_interfaces.srv import GetParameters, ListParameters
+
+        names = self.call(self.client(ListParameters, f"{node_name}/list_parameters"),
+                          ListParameters.Request()).result.names
+        values = self.call(self.client(GetParameters, f"{node_name}/get_parameters"),
+                           GetParameters.Request(names=list(names))).values
+        assert len(values) == len(names), f"{node_name}: {len(names)} parameters listed, {len(values)} values"
+        return dict(zip(names, values))
+
+
 def design_msg(x):
     from flexrbo_interfaces.msg import Design
 

@@ -139,8 +139,12 @@ def test_cancel_and_a_refused_goal(ros_env, nodes, tmp_path):
 
         for goal, reason in ((_goal(problem="II-z"), "unknown problem"),
                              (_goal(problem="II-d", min_reliability=0.5), "no bound"),
-                             (_goal(problem="I-b", population=2), "population")):
+                             (_goal(problem="I-b", population=2), "population"),
+                             # an output folder it cannot create: a reason, not an empty message
+                             (_goal(problem="I-b", population=8, generations=2, output_dir="/proc/flexrbo-no"),
+                              "/proc/flexrbo-no")):
             status, result = _Run(c, goal).result(timeout=30)
             assert status == GoalStatus.STATUS_ABORTED and not result.success
             assert reason in result.message, result.message
     assert opt.proc.poll() is None
+    assert "Traceback" not in opt.output, opt.output

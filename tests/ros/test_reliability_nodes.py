@@ -86,6 +86,7 @@ def test_bad_request_flood_leaves_the_node_serving(ros_env, nodes):
         dict(design=design_msg([2e-5, -0.002, 0.028])),
         dict(design=design_msg([0.0, 0.002, 0.028])),
         dict(design=design_msg([2e-5, 0.002, 50.0])),
+        dict(design=design_msg([2e-5, 0.002, 1e-300])),  # not physical (was answered with NaN)
         dict(design=design_msg(good), method="sorm"),
         dict(design=design_msg(good), method="x" * 5000),
         dict(design=design_msg(good), fidelity="exact"),
@@ -127,5 +128,12 @@ def test_bad_request_flood_leaves_the_node_serving(ros_env, nodes):
         res = c.call(rel, EvaluateReliability.Request(design=design_msg(good)))
         ref = design_reliability(DESIGNS[:1], ManipulatorParameters())[0]
         assert res.success and res.reliability == ref.reliability
+        # every parameter readable (ros2 param dump), and a client cannot lift the limits
+        params = c.all_parameters("/flexrbo/reliability_1")
+        assert list(params["model_overrides"].string_array_value) == []
+        assert params["max_samples"].integer_value == 200000
+        refused = c.set_parameters("/flexrbo/reliability_1", max_samples=10**9)
+        assert not refused[0].successful and "read-only" in refused[0].reason
+        assert c.set_parameters("/flexrbo/reliability_1", samples=1000)[0].successful
     assert proc.proc.poll() is None, proc.output
     assert "Traceback" not in proc.output

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import time
 
 from _nodeutil import cli_argv, nodes  # noqa: F401  (nodes is a fixture)
 
@@ -38,10 +39,36 @@ def test_up_starts_the_suite_and_sigint_stops_it(ros_env, nodes):
     call = nodes.run(cli_argv("call", "designs", "--design", "2e-5", "0.002", "0.028", "--server", "reliability_2"),
                      env=ros_env, name="call")
     assert call.wait(timeout=60) == 0, call.output
+    # refused before sending: a count the message field would wrap (uint32), one line, status 2
+    big = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--method", "mcs",
+                             "--samples", str(2**32 + 100)), env=ros_env, name="big")
+    assert big.wait(timeout=60) == 2 and "--samples must be between 0 and" in big.output, big.output
+    # --namespace is honoured: no server there
+    other = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--namespace", "/nosuch",
+                               "--timeout", "2"), env=ros_env, name="other")
+    assert other.wait(timeout=60) == 3 and "no reliability server" in other.output, other.output
+    # Ctrl-C while a client waits for a long answer: it stops at once
+    waiting = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--method", "lhs",
+                                 "--samples", "200000", "--server", "reliability_1"), env=ros_env, name="waiting")
+    time.sleep(4.0)
+    t0 = time.monotonic()
+    os.killpg(waiting.proc.pid, signal.SIGINT)
+    assert waiting.wait(timeout=30) == 130, waiting.output
+    assert time.monotonic() - t0 < 3.0
+    # stopping the suite while a worker computes (reliability_1 still on that request, and
+    # a new one on reliability_2): every node exits 0, promptly, without a traceback
+    busy = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--method", "lhs",
+                              "--samples", "200000", "--server", "reliability_2"), env=ros_env, name="busy")
+    time.sleep(3.0)
+    t0 = time.monotonic()
     os.killpg(up.proc.pid, signal.SIGINT)
     assert up.wait(timeout=30) == 0, up.output
+    assert time.monotonic() - t0 < 8.0, up.output
     assert "stopped simulator (0), reliability_1 (0), reliability_2 (0), optimiser (0)" in up.output
+    assert "Traceback" not in up.output and "InvalidHandle" not in up.output, up.output
     assert suite_processes(ros_env["ROS_DOMAIN_ID"]) == []
+    # the client whose server went away says so (status 3), without waiting for its timeout
+    assert busy.wait(timeout=30) == 3 and "is gone" in busy.output, busy.output
 
 
 def test_demo_runs_end_to_end_and_stops_everything(ros_env, nodes, tmp_path):
