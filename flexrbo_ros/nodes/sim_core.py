@@ -9,10 +9,16 @@ fills the run, exactly as :func:`integrate` does. With ``repeat`` a new run foll
 once; without it the link vibrates freely (zero feed-forward torque) until the next
 :meth:`SimulatorCore.start_run`.
 
+The hub angle is continuous: it is never wrapped, within a run or across runs (a
+continuous joint). A new run starts one step after the last sample of the old state was
+given out, so no two samples share an instant.
+
 The torque applied at a step is the feed-forward torque of the run at the step's
 mid-point (computed for the whole run at its start, like :func:`integrate`) plus the
 last external torque command, if that command is younger than ``torque_timeout``
-seconds of simulation time; after the timeout the command falls back to zero.
+seconds of simulation time; after the timeout the command falls back to zero. Commands
+are clipped to ``max_torque_command``; should the state still diverge (non-finite), the
+simulator restarts from rest at hub angle 0 and says so in :attr:`SimulatorCore.events`.
 
 With ``random_parameters`` each run draws the uncertain inputs ``u`` (D9/D10) from
 ``numpy.random.default_rng([seed, run])``: reproducible per run, independent across runs.
@@ -135,6 +141,9 @@ class SimulatorSettings:
     seed: int = 0
     uncertainty: str = "lumped"
     torque_timeout: float = 0.5  #: [s] of simulation time
+    #: [N m] largest torque command magnitude (larger ones are clipped); the default
+    #: manoeuvre's feed-forward peak is about 1 N m, and 100 N m makes the model diverge
+    max_torque_command: float = 10.0
     reuse_runs: bool = True  #: replay the states of an identical earlier run (see the module docstring)
 
     def validate(self) -> None:
@@ -146,6 +155,8 @@ class SimulatorSettings:
             raise ParameterError(f"seed must be an integer >= 0, got {self.seed!r}")
         if not (math.isfinite(self.torque_timeout) and self.torque_timeout >= 0):
             raise ParameterError(f"torque_timeout must be >= 0 s, got {self.torque_timeout!r}")
+        if not (math.isfinite(self.max_torque_command) and self.max_torque_command > 0):
+            raise ParameterError(f"max_torque_command must be > 0 N m, got {self.max_torque_command!r}")
 
 
 class SimulatorCore:
@@ -160,6 +171,8 @@ class SimulatorCore:
         self._offset = 0.0
         self._command: tuple[float, float] | None = None  # (torque, sim time received)
         self._first_pending = True
+        self._emitted_at: float | None = None  # sim_time of the last sample given out
+        self.events: list[str] = []  #: what the node should log (divergence restarts), drained by it
         self._kept: tuple[tuple, np.ndarray, np.ndarray] | None = None  # (key, q (n+1, 1, d), v)
         self._replay: tuple[np.ndarray, np.ndarray] | None = None
         self._record: tuple[list, list] | None = None
@@ -176,8 +189,8 @@ class SimulatorCore:
     def start_run(self) -> RunInfo:
         """Start a new run from rest at the current hub angle."""
         s = self.settings
-        if self.run is not None:  # continue from the hub angle reached, wrapped to [-pi, pi)
-            self._offset = (self.hub_angle + math.pi) % (2 * math.pi) - math.pi
+        if self.run is not None:  # continue from the hub angle reached (continuous: never wrapped)
+            self._offset = self.hub_angle
         model = UncertaintyModel(s.params, s.uncertainty)
         u = run_draw(s.seed, self.run_count, model.dim) if s.random_parameters else None
         if u is None:
@@ -203,6 +216,10 @@ class SimulatorCore:
             self._replay = (self._kept[1], self._kept[2])
         elif key is not None:
             self._record = ([self.q], [self.v])
+        if self._emitted_at is not None and self._emitted_at >= self.sim_time:
+            # a sample of the old state was given at this instant: the new run's first
+            # sample (at rest) comes one step later, so stamps never repeat
+            self.sim_time = self._emitted_at + dt
         self.run = RunInfo(self.run_count, u, names, physical, n, dt, float(t[-1]))
         self.run_count += 1
         self._first_pending = True
@@ -217,11 +234,15 @@ class SimulatorCore:
         return self.start_run()
 
     # -- torque command ---------------------------------------------------------------
-    def command(self, torque: float) -> None:
-        """An external hub torque [N m] added to the feed-forward torque until it times out."""
+    def command(self, torque: float) -> float:
+        """An external hub torque [N m] added to the feed-forward torque until it times out;
+        clipped to +-``max_torque_command``. Returns the torque applied."""
         if not math.isfinite(torque):
             raise ParameterError(f"torque command must be finite, got {torque!r}")
-        self._command = (float(torque), self.sim_time)
+        limit = self.settings.max_torque_command
+        applied = min(max(float(torque), -limit), limit)
+        self._command = (applied, self.sim_time)
+        return applied
 
     def command_torque(self) -> float | None:
         if self._command is None:
@@ -253,6 +274,7 @@ class SimulatorCore:
         c, s = math.cos(phi), math.sin(phi)
         q = self.q[0].copy()
         q[0] = phi
+        self._emitted_at = self.sim_time
         return Sample(
             run=self.run.index, time_from_start=self.time_from_start, sim_time=self.sim_time,
             hub_angle=phi, hub_rate=float(self.v[0, 0]), torque=self._last_tau,
@@ -273,7 +295,13 @@ class SimulatorCore:
         if self._replay is not None and k < run.steps:
             self.q, self.v = self._replay[0][k + 1], self._replay[1][k + 1]
         else:
-            self.q, self.v = self.integrator.step(self.q, self.v, np.array([tau]))
+            with np.errstate(all="ignore"):  # a diverging state is caught below, not warned about
+                self.q, self.v = self.integrator.step(self.q, self.v, np.array([tau]))
+            if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v))):
+                self.events.append(f"the state diverged at {self.time_from_start:.4f} s of run {run.index} "
+                                   f"(hub torque {tau:.4g} N m): restarting from rest at hub angle 0")
+                self.reset()
+                return
             if self._record is not None and k < run.steps:
                 self._record[0].append(self.q)
                 self._record[1].append(self.v)
@@ -300,6 +328,10 @@ class SimulatorCore:
         while self.sim_time + 0.5 * self.run.dt <= target and steps < MAX_STEPS_PER_CALL:
             self.step()
             steps += 1
+            if self._first_pending:  # the step restarted the run (the state diverged)
+                out.append(self.sample())
+                self._first_pending = False
+                continue
             if self.step_index % self.settings.publish_every == 0 or self.step_index == self.run.steps:
                 out.append(self.sample())
             if self.step_index >= self.run.steps and self.settings.repeat:

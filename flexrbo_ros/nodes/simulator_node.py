@@ -12,15 +12,19 @@ Publishes (relative names, in the node's namespace ``/flexrbo``):
   millimetre deflections for display).
 
 Subscribes to ``torque_command`` (std_msgs/Float64, [N m]): added to the feed-forward
-torque of the manoeuvre; after ``torque_timeout`` seconds without a new command it
-falls back to zero. Services ``~/start_manoeuvre`` and ``~/reset`` (std_srvs/Trigger).
+torque of the manoeuvre, clipped to ``max_torque_command``; after ``torque_timeout``
+seconds without a new command it falls back to zero. Services ``~/start_manoeuvre`` and
+``~/reset`` (std_srvs/Trigger).
 
 By default the default manoeuvre repeats, so that an echo of ``tip_state`` shows the
 vibration at once. Every run is exactly :func:`flexrbo_ros.model.nonlinear_response.integrate`
 of the same manoeuvre (:mod:`.sim_core`); ``random_parameters`` draws the uncertain
-inputs for each run from ``seed`` and the run number. Stamps are simulation time: the
-node's start time plus the simulated time, so at ``real_time_factor`` 1 they follow the
-wall clock.
+inputs for each run from ``seed`` and the run number.
+
+Stamps are ROS time (the node's clock): the time at which the sample's simulated instant
+is reached at the current ``real_time_factor``. So they follow the clock at any factor
+and across changes of it, and increase strictly; ``time_from_start`` carries the
+simulated time of the run. The hub angle is continuous (never wrapped).
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from typing import Any
 from geometry_msgs.msg import Point
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.time import Duration
+from rclpy.time import Duration, Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
@@ -73,6 +77,8 @@ class SimulatorNode(Node):
         declare(self, "uncertainty", "lumped", "model of the drawn inputs: lumped | field",
                 constraints="one of lumped, field")
         declare(self, "torque_timeout", 0.5, "[s] of simulation time a torque command stays applied", lo=0.0, hi=3600.0)
+        declare(self, "max_torque_command", s.max_torque_command, "[N m] torque commands are clipped to +- this "
+                "(the default manoeuvre's peak torque is about 1 N m)", lo=1e-9, hi=1e6)
         declare(self, "design.hub_inertia", s.design.hub_inertia, "I_m1 [kg m^2] (applies from the next run)",
                 lo=1e-9, hi=cv.MAX_HUB_INERTIA)
         declare(self, "design.thickness", s.design.thickness, "h [m] (applies from the next run)", lo=1e-6, hi=1.0)
@@ -99,9 +105,8 @@ class SimulatorNode(Node):
         self.create_service(Trigger, "~/start_manoeuvre", self._on_start)
         self.create_service(Trigger, "~/reset", self._on_reset)
 
-        self.epoch = self.get_clock().now()
-        self._wall0 = time.monotonic()
-        self._sim0 = 0.0
+        self._anchor(0.0)
+        self._last_stamp_ns = -1
         self._last_lag_warning = 0.0
         self.create_timer(1.0 / self.get_parameter("update_rate").value, self._on_timer)
         self.get_logger().info(f"simulating {self.core.run.describe()}; publishing tip_state, joint_states, "
@@ -118,7 +123,8 @@ class SimulatorNode(Node):
         out = SimulatorSettings(
             params=base.params, design=Design(*design), dt=v("dt"), publish_every=v("publish_every"),
             repeat=v("repeat"), random_parameters=v("random_parameters"), seed=v("seed"),
-            uncertainty=v("uncertainty"), torque_timeout=v("torque_timeout"))
+            uncertainty=v("uncertainty"), torque_timeout=v("torque_timeout"),
+            max_torque_command=v("max_torque_command"))
         out.validate()
         return out
 
@@ -133,17 +139,21 @@ class SimulatorNode(Node):
         changes = {p.name: p.value for p in params}
         new = self._settings(self.core.settings, changes)
         self.core.update(**{k: getattr(new, k) for k in ("design", "publish_every", "repeat", "random_parameters",
-                                                          "seed", "uncertainty", "torque_timeout")})
-        if "real_time_factor" in changes:  # keep simulation time continuous across the change
-            self._sim0 = self.core.sim_time
-            self._wall0 = time.monotonic()
+                                                          "seed", "uncertainty", "torque_timeout",
+                                                          "max_torque_command")})
+        if "real_time_factor" in changes:  # keep simulation time and the stamps continuous
+            self._anchor(self.core.sim_time)
 
     # -- callbacks --------------------------------------------------------------------
     def _on_torque(self, msg: Float64) -> None:
         try:
-            self.core.command(msg.data)
+            applied = self.core.command(msg.data)
         except ParameterError as exc:
             self.get_logger().warning(f"torque_command ignored: {exc}", throttle_duration_sec=2.0)
+            return
+        if applied != msg.data:
+            self.get_logger().warning(f"torque_command {msg.data:g} N m clipped to {applied:g} N m "
+                                      "(parameter max_torque_command)", throttle_duration_sec=2.0)
 
     def _on_start(self, request, response):
         info = self.core.start_run()
@@ -157,8 +167,15 @@ class SimulatorNode(Node):
         response.message = f"reset to rest at hub angle 0; {info.describe()}"
         return response
 
+    def _anchor(self, sim_time: float) -> None:
+        """From now on, simulation time ``sim_time`` is reached now (pacing and stamps)."""
+        self._sim0 = sim_time
+        self._wall0 = time.monotonic()
+        self._ros0 = self.get_clock().now()
+        self._rtf = self.get_parameter("real_time_factor").value
+
     def _on_timer(self) -> None:
-        rtf = self.get_parameter("real_time_factor").value
+        rtf = self._rtf
         target = self._sim0 + (time.monotonic() - self._wall0) * rtf
         lag = target - self.core.sim_time
         if lag > MAX_LAG * max(1.0, rtf):
@@ -167,9 +184,11 @@ class SimulatorNode(Node):
                 self.get_logger().warning(f"{lag:.2f} s behind real time x {rtf:g}: slowing down")
                 self._last_lag_warning = now
             lag = MAX_LAG * max(1.0, rtf)
-            self._sim0 = self.core.sim_time + lag
-            self._wall0 = time.monotonic()
+            self._anchor(self.core.sim_time + lag)
         samples = self.core.advance(lag)
+        for event in self.core.events:
+            self.get_logger().warning(event)
+        self.core.events.clear()
         for sample in samples:
             self._publish(sample)
         if samples:
@@ -177,10 +196,14 @@ class SimulatorNode(Node):
 
     # -- publishing ---------------------------------------------------------------------
     def _stamp(self, sim_time: float):
-        return (self.epoch + Duration(nanoseconds=int(round(sim_time * 1e9)))).to_msg()
+        """ROS time at which ``sim_time`` is reached at the current pace; strictly increasing."""
+        ns = (self._ros0 + Duration(nanoseconds=int(round((sim_time - self._sim0) / self._rtf * 1e9)))).nanoseconds
+        ns = max(ns, self._last_stamp_ns + 1)
+        self._last_stamp_ns = ns
+        return Time(nanoseconds=ns, clock_type=self._ros0.clock_type).to_msg()
 
     def _publish(self, s) -> None:
-        stamp = self._stamp(s.sim_time)
+        stamp = self._last_stamp = self._stamp(s.sim_time)
         js = JointState()
         js.header.stamp = stamp
         js.header.frame_id = self.frame_id
@@ -207,7 +230,7 @@ class SimulatorNode(Node):
                           self.get_parameter("marker_points_per_element").value,
                           self.get_parameter("marker_deflection_scale").value)
         m = Marker()
-        m.header.stamp = self._stamp(s.sim_time)
+        m.header.stamp = self._last_stamp  # the stamp of the sample s (the last one published)
         m.header.frame_id = self.frame_id
         m.ns = "flexible_link"
         m.id = 0

@@ -106,6 +106,43 @@ def test_link_points_end_at_the_tip():
     assert len(pts) == 4 * 8 + 1
 
 
+def test_no_two_samples_share_an_instant_and_the_hub_angle_is_continuous():
+    """Across repeated runs, a start_manoeuvre mid-run and a reset, sample times increase
+    strictly (stamps are made from them), and until the reset the hub angle never jumps:
+    it is not wrapped (the slews turn the hub past pi within these runs)."""
+    core = SimulatorCore(SimulatorSettings(params=SHORT, dt=1e-3, publish_every=5))
+    out = core.advance(1.25)  # runs 0 .. 3 and part of 4
+    core.start_run()  # mid-run, right after a sample
+    out += core.advance(0.4)
+    before_reset = len(out)
+    core.reset()
+    out += core.advance(0.35)
+    t = np.array([x.sim_time for x in out])
+    assert np.all(np.diff(t) > 0)
+    phi = np.array([x.hub_angle for x in out[:before_reset]])
+    max_step = max(abs(x.hub_rate) for x in out) * 6 * 1e-3  # what the rate allows between two samples
+    assert np.max(np.abs(np.diff(phi))) <= max_step
+    assert phi.max() > np.pi
+    assert out[before_reset].hub_angle == 0.0 and out[before_reset].run == 0
+
+
+def test_a_huge_torque_command_is_clipped_and_a_divergence_restarts_from_rest():
+    core = SimulatorCore(SimulatorSettings(params=SHORT, dt=1e-3, repeat=False))
+    assert core.command(1e9) == core.settings.max_torque_command == 10.0
+    out = core.advance(0.3)
+    assert all(np.isfinite([x.hub_angle, x.tip_deflection, x.hub_rate]).all() for x in out)
+    assert not core.events
+    # with the clip lifted, 1e9 N m makes the integration diverge: the simulator restarts
+    core.update(max_torque_command=1e12)
+    core.command(1e9)
+    out = core.advance(0.05)
+    assert core.events and "diverged" in core.events[0]
+    assert all(np.isfinite([x.hub_angle, x.tip_deflection, x.hub_rate]).all() for x in out)
+    assert core.run.index == 0  # reset: run 0 from rest at hub angle 0
+    with pytest.raises(ValueError):
+        core.update(max_torque_command=0.0)
+
+
 def test_reset_returns_to_rest_at_zero():
     core = SimulatorCore(SimulatorSettings(params=SHORT, dt=1e-3))
     core.advance(0.5)

@@ -64,6 +64,12 @@ def test_echoed_tip_deflection_equals_in_process_simulation(ros_env, nodes):
         got, joints = [], []
         c.node.create_subscription(TipState, "/flexrbo/tip_state",
                                    lambda m: got.append((m.time_from_start, m.hub_angle, m.tip_deflection)), 200)
+        stamps = []  # (stamp, ROS time received) [ns] of tip_state
+
+        def on_tip_stamp(m):
+            stamps.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, c.node.get_clock().now().nanoseconds))
+
+        c.node.create_subscription(TipState, "/flexrbo/tip_state", on_tip_stamp, 200)
         c.node.create_subscription(JointState, "/flexrbo/joint_states", joints.append, 200)
         results = c.set_parameters("/flexrbo/simulator", random_parameters=True, seed=3)
         assert all(r.successful for r in results)
@@ -75,6 +81,12 @@ def test_echoed_tip_deflection_equals_in_process_simulation(ros_env, nodes):
         for k, run in enumerate(_after_reset(got)[:2]):
             _check_run(run, run_draw(3, k, 3))
         assert joints and list(joints[-1].name) == ["hub_joint"] and len(joints[-1].effort) == 1
+        # stamps are ROS time, strictly increasing, at real-time factor 2 as at 1 (not
+        # start time + simulated time, which runs ahead of the clock at 2x)
+        st = np.array(stamps)
+        assert len(st) > 50 and np.all(np.diff(st[:, 0]) > 0)
+        late = (st[:, 1] - st[:, 0]) / 1e9  # received minus stamped [s]
+        assert np.all(late > -0.05) and np.all(late < 1.0), (late.min(), late.max())
 
 
 def _after_reset(samples):
