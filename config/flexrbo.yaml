@@ -26,6 +26,7 @@
     seed: 0                 # run k draws from numpy default_rng([seed, k])
     uncertainty: lumped     # lumped | field
     torque_timeout: 0.5     # [s] a torque_command stays applied this long
+    max_torque_command: 10.0  # [N m] torque commands are clipped to +- this
     design.hub_inertia: 2.0e-5  # [kg m^2] I_m1 of the simulated link
     design.thickness: 0.002     # [m] h
     design.width: 0.028         # [m] b
@@ -42,7 +43,7 @@
     uncertainty: lumped     # lumped | field
     sigma_samples: 100      # n_s of sigma_omega1
     sigma_seed: 0
-    max_samples: 200000     # per design; larger requests are refused
+    max_samples: 200000     # per design; larger requests are refused (read-only, as the next two)
     max_designs: 5000       # per EvaluateDesigns request
     max_total_samples: 5000000  # designs x samples per request
     max_concurrent: 2       # evaluations computed at the same time
@@ -57,6 +58,7 @@
     max_attempts: 4         # failed attempts of one chunk before the run fails
     straggler_slack: 3.0    # a call slower than slack x the median time per design ...
     straggler_min_wait: 2.0 # ... plus this [s] gets a backup call on an idle server
+    service_type: flexrbo_interfaces/srv/EvaluateDesigns  # the reliability servers are found by this type
     # headless: set problem to run it once, write the results and exit
     problem: ""
     min_reliability: 0.0

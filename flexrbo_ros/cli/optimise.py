@@ -46,7 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--crossover-prob", type=float, default=0.8, help="SBX crossover probability (default 0.8)")
     parser.add_argument("--out", metavar="DIR", help="write result.json, solutions.csv, history.csv, "
                         "plots and the per-generation checkpoint into DIR")
-    parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pkl (needs --out)")
+    parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pkl (needs --out; a pickle: resume only "
+                        "checkpoints you wrote yourself)")
     parser.add_argument("--json", action="store_true", help="print the result JSON on stdout")
     parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     add_model_arguments(parser)

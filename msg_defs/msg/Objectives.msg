@@ -2,7 +2,7 @@
 # Constraints follow the g <= 0 convention: h1 <= 0 and h2 <= 0 mean feasible.
 
 Design design                # the design these values belong to
-float64 mass                 # [kg] mass of the link
+float64 mass                 # [kg] f2 (D2): link + hub (2 I_m1 / r_m1^2) + tip mass
 float64 actuator_power       # [W] actuator power needed for the manoeuvre
 float64 sigma_omega1         # [rad/s] standard deviation of the first natural frequency over the parameter uncertainty
 float64 reliability          # [-] probability that the design does not fail, R = 1 - P_f; NaN when not computed

@@ -286,3 +286,24 @@ def test_solution_fields_of_the_result_json():
     assert f["design"] == {"hub_inertia": 2e-5, "thickness": 0.002, "width": 0.028}
     assert f["reliability"] == 0.4 and f["h2"] == -385.0 and f["feasible"] and f["within_bounds"]
     assert math.isnan(f["omega2"]) and math.isnan(f["beta"])
+
+
+# ----------------------------------------------------------------------------- config
+def test_config_file_lists_every_parameter_with_its_default():
+    """config/flexrbo.yaml lists every declared parameter of every node and nothing else
+    (a parameter added to a node but not to the file fails here)."""
+    import re
+    from pathlib import Path
+
+    import yaml
+
+    repo = Path(__file__).resolve().parents[2]
+    cfg = yaml.safe_load((repo / "config" / "flexrbo.yaml").read_text())
+    shared = set(cfg["/**"]["ros__parameters"]) | {"model_overrides"}  # commented out: a string array
+    for node, section in (("simulator_node", "/flexrbo/simulator"), ("reliability_node", "/flexrbo/reliability"),
+                          ("optimiser_node", "/flexrbo/optimiser")):
+        src = (repo / "flexrbo_ros" / "nodes" / f"{node}.py").read_text()
+        declared = set(re.findall(r'declare\(self, "([^"]+)"', src))
+        listed = set(cfg[section]["ros__parameters"]) | shared
+        assert declared and declared <= listed, (node, sorted(declared - listed))
+        assert not set(cfg[section]["ros__parameters"]) - declared, (node, "listed but not declared")
