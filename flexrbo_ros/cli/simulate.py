@@ -22,8 +22,9 @@ FRF_MAX_OMEGA = 4000.0  #: [rad/s] upper end of the FRF grid (covers omega_1 and
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_design_argument(p)
-    p.add_argument("--samples", type=int, default=1, metavar="N",
-                   help="parameter samples (1 = the mean inputs only; default 1)")
+    p.add_argument("--samples", type=integer(0, MAX_SAMPLES), default=0, metavar="N",
+                   help="random parameter samples (LHS) simulated beside the mean inputs, whose envelope the "
+                   "outputs show (default 0: the mean inputs only)")
     p.add_argument("--seed", type=integer(0, SEED_MAX), default=0, help="seed of the LHS samples")
     add_fidelity_argument(p, default="nonlinear")
     add_uncertainty_argument(p)
@@ -69,8 +70,6 @@ def run(args: argparse.Namespace) -> int:
     from flexrbo_ros.model.modal import frf
     from flexrbo_ros.model.uncertainty import UncertaintyModel, standard_normal_samples
 
-    if not 1 <= args.samples <= MAX_SAMPLES:
-        raise CLIError(f"--samples must be between 1 and {MAX_SAMPLES}, got {args.samples}")
     if not (np.isfinite(args.dt) and 0 < args.dt <= 0.01):
         raise CLIError(f"--dt must be in (0, 0.01] s, got {args.dt}")
     params = model_parameters(args)
@@ -82,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     os.makedirs(args.out, exist_ok=True)  # before the computation: a bad --out fails at once
     dim = UncertaintyModel(params, args.uncertainty).dim
     u = np.zeros((1, dim))
-    if args.samples > 1:
+    if args.samples > 0:
         u = np.vstack([u, standard_normal_samples(args.samples, dim, args.seed)])
     X = np.repeat(x, len(u), axis=0)
     system, t, h = _histories(X, params, u, args.fidelity, args.dt, args.uncertainty)

@@ -205,6 +205,8 @@ class OptimisationResult:
     solutions: list[dict]
     history: list[GenerationRecord]
     evaluations: int
+    #: limit-state model runs of the search's reliability analyses; the final report of
+    #: the solutions' quantities (every reported quantity, reliability included) is not counted
     model_runs: int
     elapsed_s: float
     status: str  #: "completed" or "cancelled"

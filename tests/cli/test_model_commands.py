@@ -47,7 +47,7 @@ def test_evaluate_takes_overrides_and_yaml(capsys, tmp_path):
     (["evaluate", "--design", *DESIGN, "--set", "nosuch.x=1"], "nosuch"),
     (["evaluate", "--design", *DESIGN, "--set", "novalue"], "GROUP.NAME=VALUE"),
     (["evaluate", "--design", *DESIGN, "--params", "/nonexistent.yaml"], "nonexistent"),
-    (["simulate", "--design", *DESIGN, "--samples", "0", "--out", "/tmp/x"], "--samples"),
+    (["simulate", "--design", *DESIGN, "--samples", "-1", "--out", "/tmp/x"], "--samples"),
     # absurd sizes: refused before the model asks for many GiB
     (["evaluate", "--design", "2e-5", "0.0025", "1e6"], "not physical"),
     (["evaluate", "--design", "2e-5", "1e-100", "0.029"], "not physical"),
@@ -122,3 +122,8 @@ def test_simulate_writes_histories_with_envelopes_and_plots(capsys, tmp_path):
     w0, h0 = float(frf_rows[0]["omega"]), float(frf_rows[0]["hub_receptance"])
     assert h0 == pytest.approx(1 / (J * w0**2), rel=1e-3)
     assert out["delta_min"] <= out["delta_max"]
+    # --samples N: N random samples beside the mean inputs (one sample gives an envelope too)
+    one = run_json(capsys, "simulate", "--design", *DESIGN, "--samples", "1", "--dt", "1e-3", "--out",
+                   str(tmp_path / "one"), "--json", "--no-plots")
+    assert one["samples"] == 1 and one["reliability_of_samples"] in (0.0, 1.0)
+    assert one["delta_min"] == one["delta_max"] != one["delta_mean_inputs"]
