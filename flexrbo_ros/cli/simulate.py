@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=integer(0, SEED_MAX), default=0, help="seed of the LHS samples")
     add_fidelity_argument(p, default="nonlinear")
     add_uncertainty_argument(p)
-    p.add_argument("--dt", type=float, default=2.5e-4, help="output (and integration) time step [s]")
+    p.add_argument("--dt", type=float, default=2.5e-4, help="output (and integration) time step [s], shortened so that whole steps fill the window")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for simulation.csv, frf.csv and the plots")
     p.add_argument("--no-plots", action="store_true", help="write the CSV files only")
     p.add_argument("--json", action="store_true", help="print a JSON summary")

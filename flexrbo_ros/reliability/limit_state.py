@@ -222,7 +222,8 @@ def design_reliability(
     method
         ``"form"`` (improved HL-RF; all K problems advance together, one model call per
         round), ``"lhs"`` (the paper's MCS: Latin hypercube), ``"mcs"`` (plain random
-        sampling) or ``"is"`` (FORM, then importance sampling around each design point;
+        sampling) or ``"is"`` (FORM, then importance sampling around each design point,
+        whose result keeps FORM's design point and importance factors when FORM converged;
         a design whose mean point fails estimates its safe probability instead).
     samples
         Samples per design of the sampling methods (default 15,000 for ``mcs``/``lhs``,
@@ -287,6 +288,9 @@ def design_reliability(
     for r, f in zip(res, fres):
         r.evaluations += f.evaluations
         r.iterations = f.iterations
+        if f.converged:  # FORM's design point and importance factors, not the nearest sample
+            r.design_point = f.design_point.copy()
+            r.importance_factors = None if f.importance_factors is None else f.importance_factors.copy()
         note = ""
         if not f.converged:  # a centre that is not the design point: the variance is anyone's guess
             note = f" (FORM did not converge: {f.message}; sampled around its last iterate; not converged)"

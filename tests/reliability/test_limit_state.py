@@ -109,6 +109,11 @@ def test_importance_sampling_agrees_with_mcs(table2):
         tol = 4 * np.hypot(r.std_error, m.std_error) + 2e-3  # + the model's peak-search noise
         assert abs(r.failure_probability - m.failure_probability) <= tol, (k, r.message)
         assert r.evaluations == 1000 + form[k].evaluations or r.evaluations > 1000
+        assert r.converged == form[k].converged
+        if form[k].converged:  # FORM's design point and importance factors are kept
+            assert np.array_equal(r.design_point, form[k].design_point)
+            assert np.array_equal(r.importance_factors, form[k].importance_factors)
+            assert r.design_point_physical is not None
 
 
 def test_field_mode_form_agrees_with_mcs():
