@@ -57,6 +57,9 @@ SERVICE_QUEUE = 1000
 _DEFAULTS = cv.ServiceDefaults()
 
 
+#: sampling requests of at least this many model runs are logged when they start
+LONG_REQUEST = 100_000
+
 class ReliabilityNode(Node):
     """Serves EvaluateReliability and EvaluateDesigns; see the module docstring."""
 
@@ -156,6 +159,13 @@ class ReliabilityNode(Node):
         self._pool.submit(fn, *args).add_done_callback(finished)
         return await done
 
+    def _log_if_long(self, what: str, q: cv.ReliabilityQuery) -> None:
+        """Say when a sampling request of at least LONG_REQUEST model runs starts (an
+        operator sees why the worker is busy)."""
+        runs = len(q.designs) * (q.samples or 0)
+        if runs >= LONG_REQUEST:
+            self.get_logger().info(f"{what}: started {len(q.designs)} design(s) x {q.samples} {q.method} samples")
+
     def _refused(self, what: str, message: str) -> None:
         with self._lock:
             self.refused += 1
@@ -171,6 +181,7 @@ class ReliabilityNode(Node):
         except cv.RequestError as exc:
             self._refused("evaluate_reliability", str(exc))
             return fill(response, cv.refusal_reliability_fields(str(exc), request.method))
+        self._log_if_long("evaluate_reliability", query)
         try:
             fields = await self._compute(backend.evaluate_reliability, query, self.params)
         except Exception as exc:  # the library refused (ValueError) or failed: answer, keep serving
@@ -194,6 +205,8 @@ class ReliabilityNode(Node):
             response.success = False
             response.message = str(exc)
             return response
+        if query.compute_reliability:
+            self._log_if_long("evaluate_designs", query.reliability)
         try:
             records = await self._compute(backend.evaluate_designs, query, self.params)
         except Exception as exc:

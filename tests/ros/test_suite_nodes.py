@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import time
 
 from _nodeutil import cli_argv, nodes  # noqa: F401  (nodes is a fixture)
 
@@ -47,28 +46,29 @@ def test_up_starts_the_suite_and_sigint_stops_it(ros_env, nodes):
     other = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--namespace", "/nosuch",
                                "--timeout", "2"), env=ros_env, name="other")
     assert other.wait(timeout=60) == 3 and "no reliability server" in other.output, other.output
-    # Ctrl-C while a client waits for a long answer: it stops at once
-    waiting = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--method", "lhs",
-                                 "--samples", "200000", "--server", "reliability_1"), env=ros_env, name="waiting")
-    time.sleep(4.0)
-    t0 = time.monotonic()
-    os.killpg(waiting.proc.pid, signal.SIGINT)
+    # A request that takes minutes (25 designs x 200,000 LHS samples): the waits below
+    # would run out on the old behaviour (a client that ignored Ctrl-C until the answer
+    # came, nodes that held their exit until it was computed, a client that waited for
+    # its 300 s timeout after its server had gone); they are liveness bounds, not timings.
+    def long_call(server: str, name: str):
+        designs = [a for k in range(25) for a in ("--design", "2e-5", f"{0.002 + 1e-6 * k:.6f}", "0.028")]
+        return nodes.run(cli_argv("call", "designs", *designs, "--reliability", "--method", "lhs", "--samples",
+                                  "200000", "--server", server), env=ros_env, name=name)
+
+    waiting = long_call("reliability_1", "waiting")
+    up.wait_for_line(r"reliability_1.*evaluate_designs: started 25 design", timeout=60)
+    os.killpg(waiting.proc.pid, signal.SIGINT)  # Ctrl-C while the answer is awaited
     assert waiting.wait(timeout=30) == 130, waiting.output
-    assert time.monotonic() - t0 < 3.0
-    # stopping the suite while a worker computes (reliability_1 still on that request, and
-    # a new one on reliability_2): every node exits 0, promptly, without a traceback
-    busy = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--method", "lhs",
-                              "--samples", "200000", "--server", "reliability_2"), env=ros_env, name="busy")
-    time.sleep(3.0)
-    t0 = time.monotonic()
+    # stopping the suite while both workers compute: every node exits 0, without a traceback
+    busy = long_call("reliability_2", "busy")
+    up.wait_for_line(r"reliability_2.*evaluate_designs: started 25 design", timeout=60)
     os.killpg(up.proc.pid, signal.SIGINT)
-    assert up.wait(timeout=30) == 0, up.output
-    assert time.monotonic() - t0 < 8.0, up.output
+    assert up.wait(timeout=60) == 0, up.output
     assert "stopped simulator (0), reliability_1 (0), reliability_2 (0), optimiser (0)" in up.output
     assert "Traceback" not in up.output and "InvalidHandle" not in up.output, up.output
     assert suite_processes(ros_env["ROS_DOMAIN_ID"]) == []
-    # the client whose server went away says so (status 3), without waiting for its timeout
-    assert busy.wait(timeout=30) == 3 and "is gone" in busy.output, busy.output
+    # the client whose server went away says so (status 3), long before its timeout
+    assert busy.wait(timeout=60) == 3 and "is gone" in busy.output, busy.output
 
 
 def test_demo_runs_end_to_end_and_stops_everything(ros_env, nodes, tmp_path):
