@@ -315,6 +315,7 @@ def objectives_fields(obj: Any, k: int, reliability: Any | None = None) -> dict[
         values["reliability"] = [float(reliability.reliability)]
         values["beta"] = [float(reliability.beta)]
         values["reliability_evaluations"] = [int(reliability.evaluations)]
+        values["reliability_converged"] = [float(bool(reliability.converged))]
     return values_fields(obj.designs[k: k + 1], values, None, 0, feasible=bool(obj.feasible[k]),
                          within=bool(obj.within_bounds[k]))
 
@@ -343,6 +344,8 @@ def values_fields(designs: np.ndarray, values: Mapping[str, Any], limits: Any, k
         out[name] = float(values[name][k]) if name in values else nan
     ev = values.get("reliability_evaluations")
     out["model_evaluations"] = int(ev[k]) if ev is not None and math.isfinite(float(ev[k])) else 0
+    conv = values.get("reliability_converged")
+    out["reliability_converged"] = bool(conv is not None and float(conv[k]) == 1.0)
     return out
 
 
@@ -353,6 +356,9 @@ def quantities_of(objectives: Sequence[Mapping[str, Any]]) -> dict[str, np.ndarr
     names = OBJECTIVE_FIELDS + ("reliability", "beta", "model_evaluations")
     for name in names:
         out[name] = np.array([float(o[name]) for o in objectives], dtype=float)
+    # NaN where the reliability was not computed (the message's bool is then false)
+    out["reliability_converged"] = np.array([float(bool(o["reliability_converged"])) for o in objectives])
+    out["reliability_converged"][np.isnan(out["reliability"])] = np.nan
     out["feasible"] = np.array([bool(o["feasible"]) for o in objectives])
     out["within_bounds"] = np.array([bool(o["within_bounds"]) for o in objectives])
     out["designs"] = np.array([design_of(o["design"]) for o in objectives], dtype=float).reshape(-1, 3)
@@ -376,6 +382,7 @@ def objectives_record(fields: Mapping[str, Any], with_reliability: bool = False)
         out["reliability"] = _jsonable_float(rel)
         out["beta"] = _jsonable_float(fields["beta"])
         out["model_evaluations"] = int(fields["model_evaluations"])
+        out["reliability_converged"] = bool(fields["reliability_converged"]) if math.isfinite(rel) else None
     return out
 
 
@@ -504,4 +511,5 @@ def solution_fields(solution: Mapping[str, Any]) -> dict[str, Any]:
     out["feasible"] = bool(solution.get("feasible", False))
     out["within_bounds"] = bool(within_bounds(np.asarray(x)[None])[0])
     out["model_evaluations"] = 0
+    out["reliability_converged"] = bool(solution.get("reliability_converged") or False)
     return out

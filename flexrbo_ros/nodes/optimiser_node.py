@@ -296,6 +296,7 @@ class RemoteEvaluator:
             out["reliability"] = np.where(skipped, 0.0, rel)
             out["beta"] = q["beta"]
             out["reliability_evaluations"] = q["model_evaluations"]
+            out["reliability_converged"] = q["reliability_converged"]
             if skip:
                 out["reliability_skipped"] = skipped.astype(float)
             self.model_runs += int(np.nansum(q["model_evaluations"]))

@@ -359,10 +359,16 @@ def _solutions(spec, params, evaluation, algorithm, final_evaluator) -> tuple[np
     missing = [q for q in REPORTED if q not in values]
     if "reliability" in values and np.any(opt.get("reliability_skipped") == 1):
         missing.append("reliability")
+    # whether each solution's reliability analysis converged (None: unknown)
+    conv = opt.get("q_reliability_converged")
+    conv = np.asarray(conv, float).reshape(-1) if conv is not None and np.asarray(conv).dtype != object else None
     if missing:
         ev = final_evaluator if final_evaluator is not None else InProcessEvaluator(
             spec, params, evaluation, quantities=tuple(missing), skip_infeasible_reliability=False)
-        values.update(check_quantities(ev(X), missing, K, X))
+        raw = ev(X)
+        values.update(check_quantities(raw, missing, K, X))
+        if "reliability" in missing and "reliability_converged" in raw:
+            conv = np.asarray(raw["reliability_converged"], float).reshape(-1)
     cons = constraint_values(spec, values, params.limits)
     # report every constraint, even those the problem does not impose
     all_cons = {"h1": values["static_tip_deflection"] - params.limits.static_deflection,
@@ -374,6 +380,8 @@ def _solutions(spec, params, evaluation, algorithm, final_evaluator) -> tuple[np
         s = {"design": [float(v) for v in X[k]]}
         for q in REPORTED:
             s[q] = float(values[q][k])
+        s["reliability_converged"] = (bool(conv[k] == 1.0) if conv is not None and conv.shape == (K,)
+                                      and np.isfinite(conv[k]) else None)
         s["constraints"] = {name: float(v[k]) for name, v in all_cons.items()}
         s["imposed_constraints"] = list(cons)
         s["feasible"] = bool(CV[k] <= 0)

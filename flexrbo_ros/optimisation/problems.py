@@ -246,6 +246,8 @@ class RBDOProblem(Problem):
             if name in raw and np.shape(raw[name]) == (K,):
                 v = np.asarray(raw[name], dtype=float)
                 out["q_" + name] = np.where(skipped, np.nan, v) if name == "reliability" else v
+        if "reliability_converged" in raw and np.shape(raw["reliability_converged"]) == (K,):
+            out["q_reliability_converged"] = np.where(skipped, np.nan, np.asarray(raw["reliability_converged"], float))
         out["reliability_skipped"] = skipped.astype(float)
         out["model_runs"] = np.nan_to_num(_column(raw, "reliability_evaluations", K))
 

@@ -16,3 +16,4 @@ float64 h2                   # [rad/s] frequency constraint 70 - omega1; <= 0 fe
 bool feasible                # true when every constraint holds (h1 <= 0 and h2 <= 0, and the reliability bound if computed)
 bool within_bounds           # true when the design lies inside the design-variable bounds
 uint32 model_evaluations     # [-] number of model evaluations spent on this design
+bool reliability_converged   # the reliability above is converged (FORM: design point found; sampling: as EvaluateReliability's converged); false when not computed

@@ -70,3 +70,15 @@ def test_raising_the_reliability_bound_shrinks_the_type_III_front(fronts_III_g):
     assert hv[0] > hv[1] > hv[2] > 0, hv
     assert p_min[0] < p_min[1] < p_min[2], p_min
     assert extent[0] > extent[2], extent
+
+
+def test_each_solution_says_whether_its_reliability_analysis_converged(front_II_e, optima_I_b):
+    """The flag on every solution is FORM's own verdict for that design, recomputed here."""
+    from flexrbo_ros.reliability.limit_state import design_reliability
+
+    for res in (front_II_e, optima_I_b[BOUNDS[0]]):
+        X = np.array([s["design"] for s in res.solutions])
+        ref = design_reliability(X)
+        got = [s["reliability_converged"] for s in res.solutions]
+        assert got == [r.converged for r in ref]
+        assert [s["reliability"] for s in res.solutions] == pytest.approx([r.reliability for r in ref], abs=1e-12)

@@ -57,6 +57,7 @@ def test_service_answers_equal_in_process_answers(ros_env, nodes):
             rec = cv.objectives_record(to_dict(o))
             assert rec.pop("reliability") == rr.reliability and rec.pop("beta") == rr.beta
             assert rec.pop("model_evaluations") == rr.evaluations
+            assert rec.pop("reliability_converged") == rr.converged
             assert rec == r
 
         # what the optimiser asks: some quantities, reliability only of feasible designs
