@@ -410,6 +410,14 @@ def optimise(
     ----------
     problem, min_reliability
         "I-a" ... "III-h" (or a :class:`ProblemSpec`) and its bound R(l).
+    params
+        Model parameters (default :class:`ManipulatorParameters`, the paper's and D1-D10).
+    evaluation
+        How objectives and reliability are computed (:class:`EvaluationSettings`:
+        method, samples, seeds, uncertainty, fidelity; default FORM, lumped, linear).
+    settings
+        Optimiser settings (:class:`OptimiserSettings`: population, generations, seed,
+        crossover; default the paper's 45 x 100, seed 1).
     evaluator
         ``evaluator(X (K, 3)) -> {quantity: (K,)}`` returning at least
         ``spec.required`` (default: :class:`InProcessEvaluator`).
@@ -427,6 +435,15 @@ def optimise(
         completed (and checkpointed) generation, with ``status="cancelled"``.
     objective_range
         (ideal, nadir) of F for the hypervolume (default :func:`objective_bounds`).
+
+    Returns
+    -------
+    OptimisationResult
+        ``solutions`` (the final non-dominated designs, each with every reported
+        quantity, ``reliability_converged``, its constraints and ``feasible``),
+        ``designs``/``F``/``CV``, ``history`` (one :class:`GenerationRecord` per
+        generation), ``evaluations``, ``model_runs``, ``elapsed_s``, ``status``
+        ("completed" or "cancelled"), ``resumed`` and ``timings``.
     """
     spec = problem if isinstance(problem, ProblemSpec) else problem_spec(problem)
     if min_reliability is not None:

@@ -27,7 +27,7 @@ so the relative error of ``|beta|`` is about that much; many design points lie o
 (two peaks of ``delta`` in time swap there), where the one-sided gradients differ and the
 misalignment does not fall much below ``1e-3`` however long one iterates: with ``1e-3``,
 10 of 45 random designs stalled there after 2-4 more iterations, while ``3e-3`` converges
-31 of them (the other 12 of the 45 lie beyond ``beta_max``, 1 stalls) and changes no
+31 of them (12 of the others lie beyond ``beta_max``) and changes no
 reliability by more than ``7e-4``; ``step_tol = 1e-3``; ``beta_max = 7`` (beyond it ``R`` is 0 or 1 to within ``1.3e-12``, far below what any
 sampling check resolves; with 8, thin designs of the optimiser's populations whose
 ``beta`` is about -6.5 to -7.3 wandered among kinks for 10-19 iterations, up to 242 model

@@ -92,12 +92,15 @@ class FormResult(_ResultMixin):
     beta
         Signed reliability index ``sign(g(0)) * |u*|`` (Eq. 27); ``0`` when ``g(0) == 0``;
         ``nan`` if ``g(0)`` was never obtained (budget too small, non-finite mean point).
-        If ``converged`` is False it is the value at the last iterate, for information.
+        If ``converged`` is False it is the value at the last iterate, for information
+        (so ``0``, i.e. ``R = 0.5``, when the budget ran out before the first step).
     reliability, failure_probability
         ``Phi(beta)`` and ``Phi(-beta)`` (Eq. 26).
     design_point
         ``u*`` in standard-normal space (last iterate if not converged; ``None`` if no
-        iterate was evaluated). ``u* = beta * importance_factors``.
+        iterate was evaluated). ``u* ~ beta * importance_factors``, to within the
+        angle that ``stationarity_tol`` allows (``1 - cos <= 3e-3``, about 4.4 degrees,
+        for the manipulator).
     importance_factors
         ``alpha = -grad g(u*) / |grad g(u*)|``: signed direction cosines with
         ``sum(alpha**2) == 1``; ``alpha_i**2`` is the share of variable ``i`` in the
@@ -167,7 +170,10 @@ class SamplingResult(_ResultMixin):
         fails), or ``None`` if there is none: an estimate of FORM's ``u*`` whose norm is
         an upper bound on ``|beta|``.
     importance_factors
-        Always ``None``: sampling does not estimate them (use FORM).
+        ``None``: sampling does not estimate them (use FORM). From
+        :func:`~flexrbo_ros.reliability.design_reliability` with ``method="is"`` and a
+        converged FORM centre, FORM's design point and importance factors replace the
+        nearest sample and ``None``.
     samples, failures, evaluations
         Number of samples, of failed samples, of limit-state points (= samples).
     iterations

@@ -347,8 +347,9 @@ def importance_sampling(g: Callable[[np.ndarray], np.ndarray], dim: int, center,
     = exp(|center|^2 / 2 - v.center)``. ``std_error`` is the sample standard deviation of
     the weighted indicators over ``sqrt(n)``; ``ci95`` is the normal approximation
     ``P_f +- 1.96 std_error`` clipped to ``[0, 1]`` (``ci_method="normal"``). With
-    ``center`` at the FORM design point a few hundred samples usually give a coefficient of
-    variation of a few percent even for ``P_f ~ 1e-5``.
+    ``center`` at the exact design point of a linear limit state with ``P_f = 1e-5``, the
+    coefficient of variation is about 0.16 with 200 samples, 0.10 with 500 and 0.05 with
+    2,000 (median over 20 seeds): plain Monte Carlo would need about 4e7 samples for 0.05.
 
     ``target="safe"`` estimates the safe probability ``P_s`` the same way and reports
     ``P_f = 1 - P_s``: use it when the mean point fails (``beta < 0``, ``P_f > 1/2``),
