@@ -351,10 +351,13 @@ def _optimise(args, s) -> int:
     _check_int("--generations", args.generations, 1, UINT32_MAX)
     _check_int("--seed", args.seed, 0, INT64_MAX)
     _check_int("--reliability-seed", args.reliability_seed, 0, INT64_MAX)
+    if not 0 < args.crossover_prob <= 1:  # the goal reserves 0 for "the default" (0.8)
+        raise CLIError(f"--crossover-prob must be in (0, 1] over ROS (0 means the default in an Optimise goal), "
+                       f"got {args.crossover_prob:g}")
     for r in bounds:
         out = args.out
         if out and len(bounds) > 1:
-            out = f"{out.rstrip('/')}/R{r:g}"
+            out = f"{out.rstrip('/')}/R{float(r):.12g}"  # as flexrbo optimise names them
         goal = Optimise.Goal(problem=args.problem, min_reliability=float(r), population=args.population,
                              generations=args.generations, seed=args.seed, method=args.method, fidelity=args.fidelity,
                              output_dir=out, resume=args.resume, samples=args.samples or 0,

@@ -34,7 +34,7 @@ def integer(lo: int, hi: int):
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
         if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {lo}, got {v}" if hi >= SEED_MAX
+            raise argparse.ArgumentTypeError(f"must be an integer from {lo} to 2^63 - 1, got {v}" if hi >= SEED_MAX
                                              else f"must be between {lo} and {hi:,}, got {v}")
         return v
 

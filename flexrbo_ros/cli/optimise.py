@@ -97,8 +97,9 @@ def run(args: argparse.Namespace) -> int:
 
     from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
     from flexrbo_ros.optimisation.evaluation import EvaluationSettings
-    from flexrbo_ros.optimisation.output import (BOUND_PLOTS, checkpoint_path, clear_run_files,
-                                                 plot_fronts_by_bound, result_json, write_outputs)
+    from flexrbo_ros.optimisation.output import (BOUND_PLOTS, RUN_FILES, bound_folder, checkpoint_path,
+                                                 clear_on_first_generation, clear_run_files, plot_fronts_by_bound,
+                                                 result_json, write_outputs)
     from flexrbo_ros.optimisation.problems import problem_spec
 
     spec = problem_spec(args.problem)
@@ -112,27 +113,32 @@ def run(args: argparse.Namespace) -> int:
     evaluation = EvaluationSettings(method=args.method, samples=args.samples, seed=args.reliability_seed,
                                     uncertainty=args.uncertainty, fidelity=args.fidelity)
     out = Path(args.out) if args.out else None
-    if out is not None and len(specs) > 1:
-        clear_run_files(out, BOUND_PLOTS)  # drawn anew at the end (or not at all with --no-plots)
+    several = len(specs) > 1
+    folders = [bound_folder(out, s.min_reliability) for s in specs] if (out is not None and several) else None
+    if folders is not None and len(set(folders)) < len(folders):
+        raise CLIError("--min-reliability values must differ (to 12 significant digits: each has its folder R<value>)")
     results = []
-    for s in specs:
+    for i, s in enumerate(specs):
         folder = None
         if out is not None:
-            folder = out if len(specs) == 1 else out / f"R{s.min_reliability:g}"
+            folder = folders[i] if several else out
             folder.mkdir(parents=True, exist_ok=True)
         ckpt = checkpoint_path(folder) if folder is not None else None
         if args.resume and ckpt is not None and not ckpt.exists():
             print(f"flexrbo: no checkpoint in {folder}; starting {s.label} afresh", file=sys.stderr)
-        if folder is not None and not (args.resume and ckpt.exists()):
-            removed = clear_run_files(folder)  # a fresh run: nothing of an earlier one stays beside it
-            if removed:
-                print(f"flexrbo: {s.label}: removed the results of an earlier run in {folder} "
-                      f"({', '.join(p.name for p in removed)}); --resume continues a run instead",
-                      file=sys.stderr)
         bar = ProgressBar(s.label)
+        progress = bar
+        if folder is not None and not (args.resume and ckpt.exists()):
+            # a fresh run: once it has its first generation, nothing of an earlier run stays beside it
+            def note(removed, s=s, folder=folder):
+                print(f"\nflexrbo: {s.label}: removed the results of an earlier run in {folder} "
+                      f"({', '.join(p.name for p in removed)}); --resume continues a run instead", file=sys.stderr)
+
+            progress = clear_on_first_generation(bar, folder, note, names=RUN_FILES[:-1] + (() if several else BOUND_PLOTS),
+                                                 keep_folders=None if several else ())
         try:
             res = optimise(s, params=params, evaluation=evaluation, settings=settings, checkpoint=ckpt,
-                           resume=args.resume, progress=bar)
+                           resume=args.resume, progress=progress)
         except KeyboardInterrupt:
             bar.close()
             if ckpt is not None and ckpt.exists():
@@ -145,10 +151,13 @@ def run(args: argparse.Namespace) -> int:
             write_outputs(res, folder, plots=not args.no_plots)
         if not args.json:
             print(_summary(res))
-    if out is not None and len(results) > 1 and not args.no_plots:
-        if spec.rbo_type == "III":
+    if out is not None and several:
+        # all bounds done: the files of an earlier single run, the other R<value>/ of an
+        # earlier run with other bounds, and its combined plots go; new ones are drawn
+        clear_run_files(out, RUN_FILES + BOUND_PLOTS, keep_folders=folders)
+        if not args.no_plots and spec.rbo_type == "III":
             plot_fronts_by_bound(results, out / "fronts.png")
-        elif spec.rbo_type == "I":
+        elif not args.no_plots and spec.rbo_type == "I":
             _plot_optima(results, out / "optima.png")
     if args.json:
         print_json(result_json(results[0]) if len(results) == 1 else [result_json(r) for r in results])

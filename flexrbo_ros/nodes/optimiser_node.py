@@ -404,7 +404,8 @@ class OptimiserNode(Node):
                 cancel: Callable[[], bool] | None = None):
         """Run a validated job; returns (result, output paths)."""
         from flexrbo_ros.optimisation.driver import optimise
-        from flexrbo_ros.optimisation.output import checkpoint_path, clear_run_files, write_outputs
+        from flexrbo_ros.optimisation.output import (BOUND_PLOTS, RUN_FILES, checkpoint_path, clear_on_first_generation,
+                                                     write_outputs)
         from flexrbo_ros.optimisation.problems import REPORTED
 
         self.pool.settings = self._pool_settings()
@@ -414,10 +415,13 @@ class OptimiserNode(Node):
         os.makedirs(job.output_dir, exist_ok=True)
         ckpt = checkpoint_path(job.output_dir)
         log = self.get_logger().info
-        if not (job.resume and ckpt.exists()):  # a fresh run: nothing of an earlier one stays beside it
-            removed = clear_run_files(job.output_dir)
-            if removed:
-                log(f"removed the results of an earlier run in {job.output_dir}: {', '.join(p.name for p in removed)}")
+        if not (job.resume and ckpt.exists()):
+            # a fresh run: once it has its first generation (a refused or failing run
+            # leaves them), nothing of an earlier run stays beside it
+            progress = clear_on_first_generation(
+                progress, job.output_dir, lambda removed: log(
+                    f"removed the results of an earlier run in {job.output_dir}: {', '.join(p.name for p in removed)}"),
+                names=RUN_FILES[:-1] + BOUND_PLOTS, keep_folders=())
         evaluator = RemoteEvaluator(self.pool, job.spec, job.evaluation, n_chunks=chunks, cancel=cancel, log=log)
         final = RemoteEvaluator(self.pool, job.spec, job.evaluation, quantities=REPORTED,
                                 skip_infeasible_reliability=False, n_chunks=1, cancel=cancel, log=log)
@@ -445,6 +449,7 @@ class OptimiserNode(Node):
             goal_handle.abort()
             result.success, result.message = False, "busy: another optimisation is running (one goal at a time)"
             return result
+        started = time.time()
         try:
             def progress(rec) -> None:
                 fb = Optimise.Feedback(generation=int(rec.generation), evaluations=int(rec.evaluations),
@@ -461,8 +466,10 @@ class OptimiserNode(Node):
             else:
                 goal_handle.abort()
             result.success = False
-            result.message = (f"{exc}" if isinstance(exc, OSError) else
-                              f"{exc} (the checkpoint in {job.output_dir} keeps the generations done: resume=true)")
+            ckpt = os.path.join(job.output_dir, "checkpoint.pkl")  # this goal's, not an earlier run's
+            kept = os.path.exists(ckpt) and os.path.getmtime(ckpt) >= started and not isinstance(exc, OSError)
+            result.message = (f"{exc} (the checkpoint in {job.output_dir} keeps the generations done: resume=true)"
+                              if kept else f"{exc}")
             return result
         except Exception as exc:  # a bug: the client still gets a reason, and the node serves on
             self.get_logger().error(f"{job.spec.label} failed: {type(exc).__name__}: {exc}\n{traceback.format_exc()}")

@@ -27,7 +27,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
-from rclpy.exceptions import ParameterUninitializedException
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -220,8 +220,9 @@ def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence
             spin_until_stopped(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, OSError) as exc:  # bad parameters, an unreadable model_file
-        print(f"{os.path.basename(argv[0]) if argv else 'node'}: error: {exc}", file=sys.stderr)
+    except (ValueError, OSError, MemoryError, ParameterException) as exc:  # bad parameters, an unreadable file
+        print(f"{os.path.basename(argv[0]) if argv else 'node'}: error: {type(exc).__name__ + ': ' if isinstance(exc, (MemoryError, ParameterException)) else ''}"
+              f"{str(exc).splitlines()[0] if str(exc) else ''}", file=sys.stderr)
         code = 2
     finally:
         try:
@@ -250,7 +251,17 @@ class Session:
         self.executor: SingleThreadedExecutor | None = None
 
     def __enter__(self) -> "Session":
+        from rclpy.exceptions import InvalidNamespaceException
+        from rclpy.validate_namespace import validate_namespace
+
         local_discovery_default()
+        ns = self.namespace.strip()
+        self.namespace = ns if ns.startswith("/") else "/" + ns  # relative: from the root, as ROS resolves it
+        try:
+            validate_namespace(self.namespace)
+        except InvalidNamespaceException:
+            raise ValueError(f"invalid namespace {self.namespace!r}: a ROS namespace is /name[/name...], "
+                             f"names of letters, digits and _, not starting with a digit") from None
         init([sys.argv[0] if sys.argv else "flexrbo"])
         self.node = Node(self.name, namespace=self.namespace)
         self.executor = SingleThreadedExecutor()

@@ -17,8 +17,10 @@ The torque applied at a step is the feed-forward torque of the run at the step's
 mid-point (computed for the whole run at its start, like :func:`integrate`) plus the
 last external torque command, if that command is younger than ``torque_timeout``
 seconds of simulation time; after the timeout the command falls back to zero. Commands
-are clipped to ``max_torque_command``; should the state still diverge (non-finite), the
-simulator restarts from rest at hub angle 0 and says so in :attr:`SimulatorCore.events`.
+are clipped to ``max_torque_command``; should the state still diverge (non-finite; a
+command of 10 N m held for about a second spins the hub fast enough), the simulator
+starts a new run from rest at the hub angle reached, drops the command and says so in
+:attr:`SimulatorCore.events`.
 
 With ``random_parameters`` each run draws the uncertain inputs ``u`` (D9/D10) from
 ``numpy.random.default_rng([seed, run])``: reproducible per run, independent across runs.
@@ -49,6 +51,8 @@ from flexrbo_ros.model.uncertainty import UncertaintyModel
 
 #: largest number of integration steps one call of :meth:`SimulatorCore.advance` takes
 MAX_STEPS_PER_CALL = 20000
+#: most integration steps of one run (its feed-forward torque is precomputed: 8 bytes each)
+MAX_RUN_STEPS = 10_000_000
 
 
 def run_grid(params: ManipulatorParameters, dt: float) -> tuple[int, float, np.ndarray]:
@@ -58,6 +62,9 @@ def run_grid(params: ManipulatorParameters, dt: float) -> tuple[int, float, np.n
         raise ParameterError(f"time step must be a positive number of seconds, got {dt!r}")
     t_end = mv.window(params.manoeuvre)[1]
     n = int(np.ceil(t_end / dt - 1e-9))
+    if n > MAX_RUN_STEPS:
+        raise ParameterError(f"a run of {t_end:g} s in steps of {dt:g} s is {n} steps; at most {MAX_RUN_STEPS} "
+                             f"(a shorter manoeuvre or a longer dt)")
     return n, t_end / n, np.linspace(0.0, t_end, n + 1)
 
 
@@ -142,7 +149,8 @@ class SimulatorSettings:
     uncertainty: str = "lumped"
     torque_timeout: float = 0.5  #: [s] of simulation time
     #: [N m] largest torque command magnitude (larger ones are clipped); the default
-    #: manoeuvre's feed-forward peak is about 1 N m, and 100 N m makes the model diverge
+    #: manoeuvre's feed-forward peak is about 1 N m; 100 N m diverges within 0.1 s, 10 N m
+    #: held for about a second (see the divergence guard)
     max_torque_command: float = 10.0
     reuse_runs: bool = True  #: replay the states of an identical earlier run (see the module docstring)
 
@@ -295,12 +303,18 @@ class SimulatorCore:
         if self._replay is not None and k < run.steps:
             self.q, self.v = self._replay[0][k + 1], self._replay[1][k + 1]
         else:
+            q_before = self.q
             with np.errstate(all="ignore"):  # a diverging state is caught below, not warned about
                 self.q, self.v = self.integrator.step(self.q, self.v, np.array([tau]))
             if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v))):
+                # a new run from rest where the hub was (the angle stays continuous); the
+                # command that drove it there is dropped
+                self.q = q_before
                 self.events.append(f"the state diverged at {self.time_from_start:.4f} s of run {run.index} "
-                                   f"(hub torque {tau:.4g} N m): restarting from rest at hub angle 0")
-                self.reset()
+                                   f"(hub torque {tau:.4g} N m): a new run from rest at hub angle "
+                                   f"{self.hub_angle:.6g} rad; the torque command is dropped")
+                self._command = None
+                self.start_run()
                 return
             if self._record is not None and k < run.steps:
                 self._record[0].append(self.q)

@@ -144,16 +144,52 @@ RUN_FILES = (RESULT_JSON, SOLUTIONS_CSV, HISTORY_CSV, FRONT_PNG, HYPERVOLUME_PNG
 BOUND_PLOTS = ("fronts.png", "optima.png")
 
 
-def clear_run_files(out_dir, names: Iterable[str] = RUN_FILES) -> list[Path]:
-    """Remove the files an earlier run left in ``out_dir`` (before a fresh run, so that a
-    folder never mixes two runs); returns those removed."""
+def bound_folder(out_dir, min_reliability: float) -> Path:
+    """``out_dir/R<value>``: the folder of one bound R(l) of a run with several."""
+    return Path(out_dir) / f"R{float(min_reliability):.12g}"
+
+
+def clear_run_files(out_dir, names: Iterable[str] = RUN_FILES, *, keep_folders: Iterable[Path] | None = None) -> list[Path]:
+    """Remove the files an earlier run left in ``out_dir``, so that a folder never mixes
+    two runs: ``names``, and unless ``keep_folders`` is None, also the ``R<value>/`` folders
+    of an earlier run with several bounds that are not among them (only when they hold
+    nothing but run files). Returns what was removed."""
     removed = []
     for name in names:
         p = Path(out_dir) / name
         if p.is_file():
             p.unlink()
             removed.append(p)
+    if keep_folders is not None:
+        keep = {Path(k).resolve() for k in keep_folders}
+        for d in sorted(Path(out_dir).glob("R*")):
+            if d.is_dir() and d.resolve() not in keep and all(f.name in RUN_FILES for f in d.iterdir()):
+                for f in d.iterdir():
+                    f.unlink()
+                d.rmdir()
+                removed.append(d)
     return removed
+
+
+def clear_on_first_generation(progress, out_dir, note, *, names: Iterable[str] = RUN_FILES[:-1],
+                              keep_folders: Iterable[Path] | None = None):
+    """``progress`` that first removes an earlier run's files from ``out_dir`` (see
+    :func:`clear_run_files`; the checkpoint is left out, the new run has just written
+    its own) once the new run has finished its first generation: a run refused or
+    failing at its start leaves the earlier results as they were. ``note(removed)`` is
+    called with what was removed, if anything."""
+    state = {"done": False}
+
+    def wrapped(rec):
+        if not state["done"]:
+            state["done"] = True
+            removed = clear_run_files(out_dir, names, keep_folders=keep_folders)
+            if removed:
+                note(removed)
+        if progress is not None:
+            progress(rec)
+
+    return wrapped
 
 
 def write_outputs(result: OptimisationResult, out_dir, *, plots: bool = True) -> dict[str, Path]:
@@ -186,5 +222,6 @@ def checkpoint_path(out_dir) -> Path:
     return Path(out_dir) / CHECKPOINT
 
 
-__all__ = ["write_outputs", "clear_run_files", "RUN_FILES", "BOUND_PLOTS", "result_json", "solutions_csv", "history_csv", "plot_front",
+__all__ = ["write_outputs", "clear_run_files", "clear_on_first_generation", "bound_folder", "RUN_FILES",
+           "BOUND_PLOTS", "result_json", "solutions_csv", "history_csv", "plot_front",
            "plot_fronts_by_bound", "plot_hypervolume", "checkpoint_path", "CHECKPOINT"]

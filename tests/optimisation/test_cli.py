@@ -60,6 +60,42 @@ def test_a_fresh_run_leaves_nothing_of_an_earlier_one(tmp_path, capsys):
     assert len(list(csv.DictReader((out / "history.csv").open()))) == 3
 
 
+def test_a_run_that_fails_at_its_start_keeps_the_earlier_results(tmp_path, capsys, monkeypatch):
+    """Stale files go only once the new run has its first generation: a run refused at
+    its start (here an evaluator that fails) leaves the earlier run's results intact."""
+    out = tmp_path / "run"
+    rc, _, err = _run(capsys, "optimise", "--problem", "I-b", "--population", "8", "--generations", "2",
+                      "--out", str(out))
+    assert rc == 0, err
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    import flexrbo_ros.optimisation.evaluation as ev
+
+    def refuse(self, X):
+        raise ValueError("refused: more samples than this node allows")
+
+    monkeypatch.setattr(ev.InProcessEvaluator, "__call__", refuse)
+    rc, _, err = _run(capsys, "optimise", "--problem", "II-d", "--population", "8", "--generations", "2",
+                      "--out", str(out))
+    assert rc == 2 and "refused" in err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_runs_with_several_bounds_and_single_runs_replace_each_other(tmp_path, capsys):
+    base = ["optimise", "--problem", "I-b", "--population", "8", "--generations", "2", "--out", str(tmp_path)]
+    assert _run(capsys, *base)[0] == 0
+    assert (tmp_path / "result.json").is_file()
+    rc, _, err = _run(capsys, *base, "--min-reliability", "0.1", "0.2")
+    assert rc == 0, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["R0.1", "R0.2", "optima.png"]
+    rc, _, err = _run(capsys, *base, "--min-reliability", "0.1", "0.3", "--no-plots")
+    assert rc == 0, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["R0.1", "R0.3"]
+    assert _run(capsys, *base)[0] == 0
+    assert not any(p.name.startswith("R") for p in tmp_path.iterdir()) and (tmp_path / "result.json").is_file()
+    rc, _, err = _run(capsys, *base, "--min-reliability", "0.5", "0.5")
+    assert rc == 2 and "must differ" in err
+
+
 def test_a_damaged_checkpoint_is_named_in_one_line(tmp_path, capsys):
     (tmp_path / "checkpoint.pkl").write_bytes(b"garbage\n")
     rc, _, err = _run(capsys, "optimise", "--problem", "I-b", "--population", "8", "--generations", "2",

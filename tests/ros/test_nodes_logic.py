@@ -126,19 +126,24 @@ def test_no_two_samples_share_an_instant_and_the_hub_angle_is_continuous():
     assert out[before_reset].hub_angle == 0.0 and out[before_reset].run == 0
 
 
-def test_a_huge_torque_command_is_clipped_and_a_divergence_restarts_from_rest():
+def test_a_huge_torque_command_is_clipped_and_a_divergence_restarts_where_the_hub_was():
     core = SimulatorCore(SimulatorSettings(params=SHORT, dt=1e-3, repeat=False))
     assert core.command(1e9) == core.settings.max_torque_command == 10.0
     out = core.advance(0.3)
     assert all(np.isfinite([x.hub_angle, x.tip_deflection, x.hub_rate]).all() for x in out)
     assert not core.events
-    # with the clip lifted, 1e9 N m makes the integration diverge: the simulator restarts
+    # with the clip lifted, 1e9 N m makes the integration diverge: a new run from rest
+    # where the hub was, the command dropped, the angle continuous
     core.update(max_torque_command=1e12)
+    run_before = core.run.index
     core.command(1e9)
     out = core.advance(0.05)
     assert core.events and "diverged" in core.events[0]
     assert all(np.isfinite([x.hub_angle, x.tip_deflection, x.hub_rate]).all() for x in out)
-    assert core.run.index == 0  # reset: run 0 from rest at hub angle 0
+    assert core.run.index == run_before + 1 and core.command_torque() is None
+    k = next(i for i, x in enumerate(out) if x.run == core.run.index)
+    assert out[k].time_from_start == 0.0 and out[k].hub_rate == 0.0
+    assert abs(out[k].hub_angle - out[k - 1].hub_angle) < 1.0  # no jump back to 0 rad
     with pytest.raises(ValueError):
         core.update(max_torque_command=0.0)
 
