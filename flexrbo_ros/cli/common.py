@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from typing import Any
@@ -32,7 +33,13 @@ def integer(lo: int, hi: int):
         try:
             v = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+            try:  # 1e5 and 15000.0 are integers too
+                f = float(text)
+            except ValueError:
+                f = math.nan
+            if not (math.isfinite(f) and f.is_integer()):
+                raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+            v = int(f)
         if not lo <= v <= hi:
             raise argparse.ArgumentTypeError(f"must be an integer from {lo} to 2^63 - 1, got {v}" if hi >= SEED_MAX
                                              else f"must be between {lo} and {hi:,}, got {v}")
@@ -44,8 +51,6 @@ def integer(lo: int, hi: int):
 
 def seconds(text: str) -> float:
     """argparse type of a duration [s]: a finite number >= 0."""
-    import math
-
     try:
         v = float(text)
     except ValueError:

@@ -14,7 +14,7 @@ from .common import SEED_MAX, integer
 MAX_SAMPLES = 100000
 #: most time steps of a history, and most values (samples x times) of one history array
 MAX_STEPS = 1_000_000
-MAX_VALUES = 20_000_000
+MAX_VALUES = 3_000_000  # the linear path's (samples, times, modes) temporaries stay near 1.5 GB
 #: the plots ``simulate`` writes (removed with --no-plots, so none of an earlier run stays)
 PLOTS = ("tip_deflection.png", "frf.png")
 FRF_MAX_OMEGA = 4000.0  #: [rad/s] upper end of the FRF grid (covers omega_1 and omega_2)

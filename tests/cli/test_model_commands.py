@@ -66,6 +66,14 @@ def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):
     assert "Traceback" not in err
 
 
+def test_integer_options_take_integer_valued_scientific_notation(capsys):
+    a = run_json(capsys, "evaluate", "--design", *DESIGN, "--json", "--sigma-samples", "1e2")
+    b = run_json(capsys, "evaluate", "--design", *DESIGN, "--json", "--sigma-samples", "100")
+    assert a == b
+    assert main(["evaluate", "--design", *DESIGN, "--sigma-samples", "1.5e1x"]) == 2
+    assert main(["evaluate", "--design", *DESIGN, "--sigma-samples", "12.5"]) == 2
+
+
 def test_scientific_notation_is_a_number_in_set_and_params(capsys, tmp_path):
     """YAML 1.1 reads 7e10 as a string; the CLI reads it as the number SI users mean."""
     y = tmp_path / "p.yaml"

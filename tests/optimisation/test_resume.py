@@ -126,3 +126,22 @@ def test_atomic_write_keeps_the_old_file_on_failure(tmp_path, monkeypatch):
         atomic.atomic_write_bytes(p, b"new")
     assert p.read_bytes() == b"old"
     assert [q.name for q in tmp_path.iterdir()] == ["f.bin"]
+
+
+def test_a_failed_atomic_write_names_the_file_asked_for(tmp_path, monkeypatch):
+    """An OS error names the target, never the temporary file (users saw
+    '.checkpoint.pkl.4iusyu_q.tmp')."""
+    import errno
+
+    p = tmp_path / "checkpoint.pkl"
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(atomic.os, "fsync", full)
+    with pytest.raises(OSError) as info:
+        atomic.atomic_write_bytes(p, b"x")
+    assert str(p) in str(info.value) and ".tmp" not in str(info.value) and info.value.errno == errno.ENOSPC
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(OSError, match=f"cannot write {tmp_path / 'nope' / 'f.bin'}"):
+        atomic.atomic_write_bytes(tmp_path / "nope" / "f.bin", b"x")
