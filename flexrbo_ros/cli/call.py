@@ -180,6 +180,8 @@ def _check_int(flag: str, value: int, lo: int, hi: int) -> int:
 
 def _check_request_ints(args) -> None:
     """The integer options of the reliability and designs requests."""
+    if args.method == "form" and args.samples:
+        raise CLIError("--samples is for --method mcs, lhs or is; FORM does not sample")
     _check_int("--samples", args.samples, 0, UINT32_MAX)
     _check_int("--seed", args.seed, -1, INT64_MAX)
     if hasattr(args, "sigma_samples"):
@@ -247,7 +249,7 @@ def _designs(args, s) -> int:
     print("  ".join(f"{c:>12}" for c in cols))
     for r in recs:
         vals = list(r["design"]) + [r[q] for q in names] + [r["constraints"]["h1"], r["constraints"]["h2"]]
-        row = [f"{v:12.5g}" for v in vals] + [f"{str(r['feasible']):>12}"]
+        row = [f"{v:12.5g}" for v in vals] + [f"{'n/a' if r['feasible'] is None else str(r['feasible']):>12}"]
         if args.reliability:
             row += [f"{(r.get('reliability') if r.get('reliability') is not None else float('nan')):12.5g}",
                     f"{(r.get('beta') if r.get('beta') is not None else float('nan')):12.5g}"]

@@ -374,9 +374,11 @@ def objectives_record(fields: Mapping[str, Any], with_reliability: bool = False)
     for name in ("mass", "actuator_power", "sigma_omega1", "static_tip_deflection", "omega1", "omega2",
                  "residual_vibration"):
         out[name] = float(fields[name])
-    out["feasible"] = bool(fields["feasible"])
+    h1, h2 = float(fields["h1"]), float(fields["h2"])
+    # the message's bool cannot say "not computed": None when a constraint was not
+    out["feasible"] = bool(fields["feasible"]) if math.isfinite(h1) and math.isfinite(h2) else None
     out["within_bounds"] = bool(fields["within_bounds"])
-    out["constraints"] = {"h1": float(fields["h1"]), "h2": float(fields["h2"])}
+    out["constraints"] = {"h1": h1, "h2": h2}
     rel = float(fields["reliability"])
     if math.isfinite(rel) or with_reliability:
         out["reliability"] = _jsonable_float(rel)

@@ -260,6 +260,10 @@ def test_quantities_roundtrip_of_objectives_fields():
     assert all(math.isnan(v) for v in q["reliability"])
     rec = cv.objectives_record(fields[0])
     assert rec == obj.records()[0]
+    assert all(math.isnan(v) for v in q["reliability_converged"])  # not computed: NaN, not False
+    # only some quantities asked for (h1, h2 not computed): feasibility is unknown, not False
+    part = cv.values_fields(obj.designs, {"mass": obj.mass}, None, 0)
+    assert part["feasible"] is False and cv.objectives_record(part)["feasible"] is None
 
 
 # ----------------------------------------------------------------------------- optimise goals
