@@ -87,7 +87,8 @@ class Link(_Validated):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not isinstance(self.n_elements, (int, np.integer)) or not 1 <= self.n_elements <= 200:
+        if (not isinstance(self.n_elements, (int, np.integer)) or isinstance(self.n_elements, bool)
+                or not 1 <= self.n_elements <= 200):
             raise ParameterError(f"Link.n_elements must be an integer in [1, 200], got {self.n_elements!r}")
         if self.section not in SECTION_FORMULAS:
             raise ParameterError(f"Link.section must be one of {SECTION_FORMULAS}, got {self.section!r}")
@@ -120,6 +121,12 @@ class Manoeuvre(_Validated):
             raise ParameterError(f"Manoeuvre.window must be motion or residual, got {self.window!r}")
         if self.window == "residual" and not self.rest_time > 0:
             raise ParameterError("Manoeuvre.window=residual needs rest_time > 0 (the window is [T, T + rest_time])")
+        for name in ("torque_times", "torque_samples"):  # numbers, whatever the profile
+            v = getattr(self, name)
+            if isinstance(v, (str, bytes)) or not all(
+                    isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+                    for x in np.atleast_1d(np.asarray(v, dtype=object)).ravel()):
+                raise ParameterError(f"Manoeuvre.{name} must be a list of numbers, got {v!r}")
         if self.profile == "sampled":
             t = np.asarray(self.torque_times, float)
             tau = np.asarray(self.torque_samples, float)
@@ -172,7 +179,7 @@ class Uncertainty(_Validated):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if not isinstance(self.n_kl, (int, np.integer)) or not 1 <= self.n_kl <= 50:
+        if not isinstance(self.n_kl, (int, np.integer)) or isinstance(self.n_kl, bool) or not 1 <= self.n_kl <= 50:
             raise ParameterError(f"Uncertainty.n_kl must be an integer in [1, 50], got {self.n_kl!r}")
         if self.field_domain not in ("element", "link"):
             raise ParameterError(f"Uncertainty.field_domain must be element or link, got {self.field_domain!r}")

@@ -58,6 +58,8 @@ def test_evaluate_takes_overrides_and_yaml(capsys, tmp_path):
     (["evaluate", "--design", "-2e-5", "0.0025", "0.029"], "hub_inertia must be > 0"),
     (["evaluate", "--design", *DESIGN, "--seed", "-1"], "--seed"),
     (["evaluate", "--design", *DESIGN, "--bogus"], "unrecognized arguments"),
+    (["evaluate", "--design", *DESIGN, "--set", "uncertainty.n_kl=true"], "n_kl"),  # a bool is not a count
+    (["evaluate", "--design", *DESIGN, "--set", "manoeuvre.torque_samples=abc"], "torque_samples"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):
     assert main(argv) == 2
