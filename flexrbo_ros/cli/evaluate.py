@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .common import add_design_argument, add_model_arguments, add_uncertainty_argument, design_from_args, model_parameters, print_json, print_table
+from .common import CLIError, add_design_argument, add_model_arguments, add_uncertainty_argument, design_from_args, model_parameters, print_json, print_table
 from .common import SEED_MAX, integer
 
 UNITS = {
@@ -33,10 +33,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from flexrbo_ros.model.objectives import evaluate
 
+    import math
+
+    import numpy as np
+
     params = model_parameters(args)
     x = design_from_args(args)
-    rec = evaluate(x, params, sigma_samples=args.sigma_samples, seed=args.seed, uncertainty=args.uncertainty,
-                   sigma_method=args.sigma_method).record(0)
+    with np.errstate(all="ignore"):  # a non-finite result is refused below, not warned about
+        rec = evaluate(x, params, sigma_samples=args.sigma_samples, seed=args.seed, uncertainty=args.uncertainty,
+                       sigma_method=args.sigma_method).record(0)
+    bad = [k for k in UNITS if not math.isfinite(rec[k])]
+    if bad:  # parameters "> 0 and finite" each, but not a manipulator together (e.g. E = 1e-300 Pa)
+        raise CLIError(f"{', '.join(bad)} came out non-finite: the model parameters (--set/--params) and the "
+                       f"design are outside what this model describes")
     if args.json:
         print_json(rec)
         return 0

@@ -59,6 +59,7 @@ def test_evaluate_takes_overrides_and_yaml(capsys, tmp_path):
     (["evaluate", "--design", *DESIGN, "--seed", "-1"], "--seed"),
     (["evaluate", "--design", *DESIGN, "--bogus"], "unrecognized arguments"),
     (["evaluate", "--design", *DESIGN, "--set", "uncertainty.n_kl=true"], "n_kl"),  # a bool is not a count
+    (["evaluate", "--design", *DESIGN, "--set", "manoeuvre.angle=1e300"], "came out non-finite"),
     (["evaluate", "--design", *DESIGN, "--set", "manoeuvre.torque_samples=abc"], "torque_samples"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):
