@@ -4,7 +4,8 @@ Starts, as separate processes in the namespace ``/flexrbo``: ``simulator``,
 ``reliability_1`` ... ``reliability_N`` (``--workers N``) and ``optimiser``; prefixes their
 output with their names; waits until each is serving; then runs until SIGINT or SIGTERM,
 when it sends SIGINT to each process, waits for them to stop cleanly and kills whatever
-is left. Children also receive SIGTERM if ``flexrbo up`` itself dies.
+is left. A node that exits meanwhile is reported and the others keep running (as with
+``ros2 launch``); the exit status is 1 if any node ended other than by the stop. Children also receive SIGTERM if ``flexrbo up`` itself dies.
 
 Full-ROS equivalent: ``ros2 launch flexrbo_ros flexrbo.launch.py workers:=N`` (the launch
 file and ``config/flexrbo.yaml`` are installed with the package).
@@ -308,10 +309,17 @@ def run(args: argparse.Namespace) -> int:
         domain = suite.env.get("ROS_DOMAIN_ID", "0")
         echo(f"flexrbo up: {', '.join(n.name for n in suite.nodes)} serving in /flexrbo, ROS domain {domain}, "
              f"discovery {suite.env.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}; Ctrl-C stops them")
+        # like ros2 launch: a node that exits is reported and the others keep running
+        # (the optimiser retries a vanished worker's share elsewhere); up ends on Ctrl-C
+        # or when every node has exited
+        reported: set[str] = set()
         while not stop.wait(0.5):
-            gone = [n.name for n in suite.nodes if n.proc.poll() is not None]
-            if gone:
-                echo(f"flexrbo up: {', '.join(gone)} exited; stopping the suite")
+            gone = [n for n in suite.nodes if n.proc.poll() is not None and n.name not in reported]
+            for n in gone:
+                reported.add(n.name)
+                echo(f"flexrbo up: {n.name} exited (status {n.proc.returncode}); the others keep running")
+            if len(reported) == len(suite.nodes):
+                echo("flexrbo up: every node has exited")
                 break
         codes = suite.stop()
     finally:

@@ -71,6 +71,21 @@ def test_up_starts_the_suite_and_sigint_stops_it(ros_env, nodes):
     assert busy.wait(timeout=60) == 3 and "is gone" in busy.output, busy.output
 
 
+def test_up_keeps_the_others_running_when_a_worker_dies(ros_env, nodes):
+    up = nodes.run(cli_argv("up", "--workers", "2", "--no-simulator", "--no-optimiser"), env=ros_env, name="up")
+    up.wait_for_line(r"flexrbo up: reliability_1, reliability_2 serving", timeout=90)
+    pids = suite_processes(ros_env["ROS_DOMAIN_ID"])
+    victim = next(p for p in pids if "reliability_2" in open(f"/proc/{p}/cmdline", "rb").read().decode(errors="replace"))
+    os.kill(victim, signal.SIGKILL)
+    up.wait_for_line(r"reliability_2 exited \(status -9\); the others keep running", timeout=30)
+    call = nodes.run(cli_argv("call", "designs", "--design", "2e-5", "0.002", "0.028", "--server", "reliability_1"),
+                     env=ros_env, name="call")
+    assert call.wait(timeout=60) == 0, call.output
+    os.killpg(up.proc.pid, signal.SIGINT)
+    assert up.wait(timeout=30) == 1, up.output  # a node ended other than by the stop
+    assert "reliability_1 (0)" in up.output and suite_processes(ros_env["ROS_DOMAIN_ID"]) == []
+
+
 def test_demo_runs_end_to_end_and_stops_everything(ros_env, nodes, tmp_path):
     out = tmp_path / "demo"
     demo = nodes.run(cli_argv("demo", "--population", "8", "--generations", "3", "--out", str(out),
