@@ -40,20 +40,31 @@ def _check_positive(owner: str, name: str, value: float, *, allow_zero: bool = F
 
 
 class _Validated:
-    """Mixin: every float field must be positive and finite unless listed in ``_zero_ok``."""
+    """Mixin: every float field must be positive and finite unless listed in ``_zero_ok``,
+    and inside its ``_ranges`` entry (SI): wide bounds of what a one-link flexible
+    manipulator can be, so that a mistyped value is refused rather than computed
+    (E = 1e-300 Pa gave a static deflection of 6.5e307 m)."""
 
     _zero_ok: tuple[str, ...] = ()
+    _ranges: dict[str, tuple[float, float]] = {}
 
     def __post_init__(self) -> None:
+        owner = type(self).__name__
         for f in fields(self):  # type: ignore[arg-type]
             v = getattr(self, f.name)
             if f.type in ("float", float):
-                _check_positive(type(self).__name__, f.name, v, allow_zero=f.name in self._zero_ok)
+                _check_positive(owner, f.name, v, allow_zero=f.name in self._zero_ok)
+                lo, hi = self._ranges.get(f.name, (-math.inf, math.inf))
+                if not lo <= v <= hi:
+                    raise ParameterError(f"{owner}.{f.name} = {v!r} is outside what this model describes: "
+                                         f"[{lo:g}, {hi:g}]")
 
 
 @dataclass(frozen=True)
 class Material(_Validated):
     """Link material (Table 5)."""
+
+    _ranges = {"youngs_modulus": (1e6, 1e13), "density": (10.0, 1e5)}
 
     youngs_modulus: float = 7.0e10  #: E [Pa]
     density: float = 2700.0  #: rho [kg/m^3]
@@ -62,6 +73,8 @@ class Material(_Validated):
 @dataclass(frozen=True)
 class Hub(_Validated):
     """Cylindrical hub: its inertia is design variable I_m1; radius r_m1 fixes its mass (D2)."""
+
+    _ranges = {"inertia": (0.0, 100.0), "radius": (1e-4, 10.0)}
 
     inertia: float = 0.1  #: I_m1 [kg m^2] (Table 5 nominal; Table 6 bounds it for the design)
     radius: float = 0.01  #: r_m1 [m]
@@ -72,6 +85,7 @@ class TipMass(_Validated):
     """Point payload at the tip."""
 
     _zero_ok = ("mass",)
+    _ranges = {"mass": (0.0, 1e3)}
     mass: float = 0.1  #: m_p1 [kg]
 
 
@@ -79,6 +93,7 @@ class TipMass(_Validated):
 class Link(_Validated):
     """Rectangular flexible link discretised with ``n_elements`` Hermite elements (D5)."""
 
+    _ranges = {"length": (0.01, 100.0), "thickness": (1e-6, 100.0), "width": (1e-6, 100.0)}
     length: float = 1.0  #: l_1 [m]
     thickness: float = 0.003  #: h [m]
     width: float = 0.020  #: b [m]
@@ -105,6 +120,7 @@ class Manoeuvre(_Validated):
     """
 
     _zero_ok = ("rest_time",)
+    _ranges = {"angle": (0.0, 100.0), "duration": (1e-3, 1e4), "rest_time": (0.0, 1e4)}
     angle: float = 1.0  #: dphi [rad]
     duration: float = 1.0  #: T [s]
     rest_time: float = 0.5  #: t_r [s] observed after the slew
@@ -160,6 +176,8 @@ class Damping(_Validated):
 class Limits(_Validated):
     """Bounds of the constraints and of the reliability (Table 6)."""
 
+    _ranges = {"vibration": (0.0, 10.0), "static_deflection": (0.0, 10.0), "min_frequency": (0.0, 1e6),
+               "tip_force": (0.0, 1e6)}
     vibration: float = 0.001  #: delta^(u) [m]
     static_deflection: float = 0.002  #: y^(u) [m]
     min_frequency: float = 70.0  #: omega^(l) [rad/s]
@@ -173,6 +191,8 @@ class Uncertainty(_Validated):
     cov_youngs_modulus: float = 0.05  #: delta_E [-]
     cov_density: float = 0.05  #: delta_rho [-]
     cov_tip_mass: float = 0.20  #: delta_mp [-]
+    _ranges = {"cov_youngs_modulus": (0.0, 1.0), "cov_density": (0.0, 1.0), "cov_tip_mass": (0.0, 1.0),
+               "correlation_length": (1e-6, 1e3)}
     correlation_length: float = 0.25  #: l_cor [m]
     n_kl: int = 4  #: KL terms per field
     field_domain: str = "element"  #: element (paper's Omega_x = one element) | link

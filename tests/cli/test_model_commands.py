@@ -51,7 +51,10 @@ def test_evaluate_takes_overrides_and_yaml(capsys, tmp_path):
     # absurd sizes: refused before the model asks for many GiB
     (["evaluate", "--design", "2e-5", "0.0025", "1e6"], "not physical"),
     (["evaluate", "--design", "2e-5", "1e-100", "0.029"], "not physical"),
-    (["evaluate", "--design", *DESIGN, "--set", "material.youngs_modulus=7e25"], "grid points"),
+    (["evaluate", "--design", *DESIGN, "--set", "material.youngs_modulus=7e25"], "outside what this model describes"),
+    (["evaluate", "--design", *DESIGN, "--set", "material.youngs_modulus=1e-300"], "outside what this model describes"),
+    (["evaluate", "--design", "2e-5", "1", "1", "--set", "material.youngs_modulus=1e13",  # each value in range,
+      "--set", "material.density=10"], "grid points"),  # not together: the peak search refuses
     (["simulate", "--design", *DESIGN, "--dt", "1e-9", "--out", "/tmp/x"], "time steps"),
     (["evaluate", "--design", *DESIGN, "--sigma-samples", "100000000"], "--sigma-samples"),
     # a negative number in scientific notation is a value (then refused), not an option
@@ -59,7 +62,7 @@ def test_evaluate_takes_overrides_and_yaml(capsys, tmp_path):
     (["evaluate", "--design", *DESIGN, "--seed", "-1"], "--seed"),
     (["evaluate", "--design", *DESIGN, "--bogus"], "unrecognized arguments"),
     (["evaluate", "--design", *DESIGN, "--set", "uncertainty.n_kl=true"], "n_kl"),  # a bool is not a count
-    (["evaluate", "--design", *DESIGN, "--set", "manoeuvre.angle=1e300"], "came out non-finite"),
+    (["evaluate", "--design", *DESIGN, "--set", "manoeuvre.angle=1e300"], "outside what this model describes"),
     (["evaluate", "--design", *DESIGN, "--set", "manoeuvre.torque_samples=abc"], "torque_samples"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):
@@ -91,6 +94,23 @@ def test_scientific_notation_is_a_number_in_set_and_params(capsys, tmp_path):
     # omega_1 scales with sqrt(E): 6e10 against the default's
     E0 = ManipulatorParameters().material.youngs_modulus
     assert a["omega1"] == pytest.approx(d["omega1"] * np.sqrt(6e10 / E0), rel=1e-9)
+
+
+def test_evaluate_refuses_a_non_finite_result(capsys, monkeypatch):
+    """The last guard: parameters each in range can still combine into an overflow."""
+    import flexrbo_ros.model.objectives as obj
+
+    real = obj.evaluate
+
+    def overflowing(*a, **k):
+        out = real(*a, **k)
+        out.actuator_power[:] = np.inf
+        return out
+
+    monkeypatch.setattr(obj, "evaluate", overflowing)
+    assert main(["evaluate", "--design", *DESIGN]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "actuator_power came out non-finite" in err
 
 
 @pytest.mark.parametrize("exc, code, needle", [
