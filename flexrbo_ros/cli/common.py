@@ -104,7 +104,9 @@ def reliability_rows(rec: dict) -> list[tuple[str, str]]:
             ("failure_probability", num(rec["failure_probability"], ".4g"))]
     if rec["ci95"] is not None:
         rows += [("std_error", num(rec["std_error"], ".3g")),
-                 ("ci95 (failure probability)", f"[{num(rec['ci95'][0], '.4g')}, {num(rec['ci95'][1], '.4g')}]")]
+                 ("ci95 (failure probability)", f"[{num(rec['ci95'][0], '.4g')}, {num(rec['ci95'][1], '.4g')}]"),
+                 ("coefficient_of_variation", "inf" if rec["coefficient_of_variation"] is None
+                  else num(rec["coefficient_of_variation"], ".3g"))]
     rows += [("model_evaluations", str(rec["model_evaluations"])), ("converged", str(rec["converged"]))]
     if rec["design_point_physical"]:
         rows.append(("design_point (u)", " ".join(f"{v:.4g}" for v in rec["design_point"])))

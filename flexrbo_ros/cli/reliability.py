@@ -66,6 +66,7 @@ def record(result, method: str, elapsed_s: float) -> dict:
         "variable_names": result.variable_names,
         "importance_factors": result.importance_factors,
         "std_error": result.std_error if sampling else None,
+        "coefficient_of_variation": result.coefficient_of_variation if sampling else None,
         "ci95": result.ci95 if sampling else None,
         "reliability_ci95": result.reliability_ci95 if sampling else None,
         "samples": result.samples if sampling else None,

@@ -285,6 +285,7 @@ def reliability_fields(result: Any, method: str, elapsed_s: float) -> dict[str, 
         "design_point_physical": [] if phys is None else [float(v) for v in np.ravel(phys)],
         "design_point_names": [] if (names is None or dp is None) else [str(n) for n in names],
         "std_error": float(getattr(result, "std_error", 0.0) or 0.0),
+        "coefficient_of_variation": float(getattr(result, "coefficient_of_variation", float("nan"))),
         "ci95": [pf, pf] if ci is None else [float(ci[0]), float(ci[1])],
         "elapsed_s": float(elapsed_s),
         "method": method,
@@ -299,7 +300,8 @@ def refusal_reliability_fields(message: str, method: str = "") -> dict[str, Any]
     return {"success": False, "message": message, "reliability": nan, "beta": nan,
             "failure_probability": nan, "model_evaluations": 0, "converged": False,
             "design_point_standard": [], "design_point_physical": [], "design_point_names": [],
-            "std_error": nan, "ci95": [nan, nan], "elapsed_s": 0.0, "method": method}
+            "std_error": nan, "coefficient_of_variation": nan, "ci95": [nan, nan], "elapsed_s": 0.0,
+            "method": method}
 
 
 #: quantities of :class:`flexrbo_ros.model.objectives.Objectives` copied to the message
@@ -417,6 +419,7 @@ def reliability_record(fields: Mapping[str, Any], design: Sequence[float] | None
         "design_point": std or None,
         "design_point_physical": dict(zip(names, phys)) if std and phys else None,
         "std_error": _jsonable_float(fields["std_error"]) if sampling else None,
+        "coefficient_of_variation": _jsonable_float(fields["coefficient_of_variation"]) if sampling else None,
         "ci95": ci if sampling else None,
         "reliability_ci95": ([None if v is None else 1.0 - v for v in ci[::-1]]) if sampling else None,
         "elapsed_s": float(fields["elapsed_s"]),

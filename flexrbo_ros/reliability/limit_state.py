@@ -74,7 +74,7 @@ from flexrbo_ros.model.parameters import ManipulatorParameters, validate_designs
 from flexrbo_ros.model.uncertainty import UNCERTAINTY_MODES, UncertaintyModel
 from flexrbo_ros.reliability.form import form_batch
 from flexrbo_ros.reliability.result import FormResult, SamplingResult
-from flexrbo_ros.reliability.sampling import importance_sampling_batch, monte_carlo_batch
+from flexrbo_ros.reliability.sampling import DEFAULT_MAX_COV, importance_sampling_batch, monte_carlo_batch
 
 __all__ = ["ManipulatorLimitState", "design_reliability", "METHODS", "FORM_DEFAULTS"]
 
@@ -209,6 +209,7 @@ def design_reliability(
     fidelity: str = "linear",
     uncertainty: str = "lumped",
     batch_size: int | None = None,
+    max_cov: float = DEFAULT_MAX_COV,
     model_options: Mapping[str, Any] | None = None,
     limit_state: ManipulatorLimitState | None = None,
     **form_options,
@@ -235,6 +236,9 @@ def design_reliability(
         Model settings (see :class:`ManipulatorLimitState`).
     batch_size
         Maximum model rows per call for the sampling methods (default ``2**18``).
+    max_cov
+        Sampling methods: the largest coefficient of variation of a converged estimate
+        (default 0.1; see :func:`~flexrbo_ros.reliability.monte_carlo`).
     limit_state
         Use this limit-state object (e.g. to read its model-run counters) instead of
         building one from ``designs`` and the model settings.
@@ -264,7 +268,7 @@ def design_reliability(
     if method in ("mcs", "lhs"):
         sampling = "lhs" if method == "lhs" else "random"
         res = monte_carlo_batch(ls, ls.K, ls.dim, int(samples), seed=seed, sampling=sampling,
-                                batch_size=batch_size)
+                                batch_size=batch_size, max_cov=max_cov)
         return _annotate(res, ls)
 
     opts = dict(FORM_DEFAULTS)
@@ -284,7 +288,7 @@ def design_reliability(
             centers[k] = r.design_point
         targets.append("safe" if (np.isfinite(r.g0) and r.g0 < 0) else "failure")
     res = importance_sampling_batch(ls, ls.K, ls.dim, centers, int(samples), seed=seed,
-                                    batch_size=batch_size, target=targets)
+                                    batch_size=batch_size, target=targets, max_cov=max_cov)
     for r, f in zip(res, fres):
         r.evaluations += f.evaluations
         r.iterations = f.iterations

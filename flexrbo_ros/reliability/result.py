@@ -164,6 +164,11 @@ class SamplingResult(_ResultMixin):
         and ``P_f = 1 - reliability``).
     ci_method
         How ``ci95`` was computed: ``"wilson"`` (score interval) or ``"normal"``.
+    coefficient_of_variation, max_cov
+        ``std_error`` relative to the estimated probability (Monte Carlo: the rarer of
+        ``P_f`` and ``R``; importance sampling: the one it estimates); ``inf`` when no
+        sample fell in the rarer domain. ``max_cov`` is the largest a converged estimate
+        may have (default 0.1).
     design_point
         The sample nearest the origin on the far side of the limit state (the failed
         sample with the smallest ``|u|``; the safe one if the sample nearest the origin
@@ -184,7 +189,9 @@ class SamplingResult(_ResultMixin):
         Importance sampling is also not converged (``status`` 4) when no sample fell in
         the domain it estimates (its ``ci95`` is then NaN: no information), or, from
         :func:`~flexrbo_ros.reliability.design_reliability`, when the FORM run that
-        placed its centre did not converge.
+        placed its centre did not converge. Any estimate whose
+        ``coefficient_of_variation`` exceeds ``max_cov`` is not converged (``status``
+        5): too few samples for the probability, e.g. no failure in 15,000 samples.
     method
         ``"mcs"`` (plain random), ``"lhs"`` or ``"is"``.
     seed
@@ -201,6 +208,8 @@ class SamplingResult(_ResultMixin):
     samples: int
     failures: int = 0
     ci_method: str = "wilson"
+    coefficient_of_variation: float = float("nan")
+    max_cov: float = 0.1
     status: int = 0
     seed: int | None = None
     history: list[tuple[np.ndarray, float]] = field(default_factory=list)

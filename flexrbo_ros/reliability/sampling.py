@@ -40,6 +40,9 @@ __all__ = [
 Z95 = float(norm.ppf(0.975))
 #: default maximum number of rows per call of the limit state in the batch functions
 DEFAULT_BATCH_ROWS = 1 << 18
+#: default largest coefficient of variation of a converged estimate (OpenTURNS' default
+#: MaximumCoefficientOfVariation of its simulation algorithms is the same 0.1)
+DEFAULT_MAX_COV = 0.1
 
 GBatch = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -90,16 +93,30 @@ def _lhs_normal(rng: np.random.Generator, samples: int, dim: int) -> np.ndarray:
     return norm.ppf(np.clip(uni, tiny, 1.0 - np.finfo(float).epsneg))
 
 
+def _check_max_cov(max_cov) -> float:
+    if isinstance(max_cov, bool) or not isinstance(max_cov, (int, float, np.integer, np.floating)) \
+            or not max_cov > 0:
+        raise ValueError(f"max_cov must be a number > 0 (inf: no accuracy required), got {max_cov!r}")
+    return float(max_cov)
+
+
 def _sampling_result(*, pf: float, se: float, ci: tuple[float, float], ci_method: str,
                      design_point, n: int, failures: int, calls: int, nonfinite: int,
-                     method: str, seed, message: str, ps: float | None = None,
-                     ps_ci: tuple[float, float] | None = None, informative: bool = True) -> SamplingResult:
+                     method: str, seed, message: str, cov: float, max_cov: float,
+                     ps: float | None = None, ps_ci: tuple[float, float] | None = None,
+                     informative: bool = True) -> SamplingResult:
     """``ps``/``ps_ci``: the safe probability and its interval when they were estimated
     directly (importance sampling of the safe domain): then ``reliability`` and ``beta``
     come from them, not from ``1 - pf`` (which loses a small ``ps`` to rounding).
-    ``informative`` False (no sample in the estimated domain): not converged."""
+    ``informative`` False (no sample in the estimated domain): not converged (status 4);
+    ``cov`` (the coefficient of variation of the estimate) above ``max_cov``: not
+    converged (status 5)."""
     pf = min(max(pf, 0.0), 1.0)
-    ok = nonfinite == 0 and informative
+    accurate = cov <= max_cov
+    ok = nonfinite == 0 and informative and accurate
+    if informative and not accurate:
+        message += (f", above max_cov {max_cov:g}: not converged "
+                    f"(more samples{', or importance sampling' if method != 'is' else ''})")
     if nonfinite:
         message = (f"limit state returned {nonfinite} non-finite value(s); they were counted "
                    f"as failures (conservative). " + message)
@@ -124,7 +141,9 @@ def _sampling_result(*, pf: float, se: float, ci: tuple[float, float], ci_method
         samples=int(n),
         failures=int(failures),
         ci_method=ci_method,
-        status=0 if ok else (3 if nonfinite else 4),
+        coefficient_of_variation=float(cov),
+        max_cov=float(max_cov),
+        status=0 if ok else (3 if nonfinite else 4 if not informative else 5),
         seed=_seed_field(seed),
     )
 
@@ -204,7 +223,8 @@ def _check_dims(K: int, dim: int, samples: int, min_samples: int = 1) -> tuple[i
 
 # --------------------------------------------------------------------------- Monte Carlo
 def monte_carlo_batch(g_batch: GBatch, K: int, dim: int, samples: int, *, seed=0,
-                      sampling: str = "lhs", batch_size: int | None = None) -> list[SamplingResult]:
+                      sampling: str = "lhs", batch_size: int | None = None,
+                      max_cov: float = DEFAULT_MAX_COV) -> list[SamplingResult]:
     """:func:`monte_carlo` for K limit states ``g_batch(u, k_index)`` at once.
 
     The ``K * samples`` points are stacked problem after problem (rows of a problem
@@ -215,6 +235,7 @@ def monte_carlo_batch(g_batch: GBatch, K: int, dim: int, samples: int, *, seed=0
     if sampling not in ("lhs", "random"):
         raise ValueError(f"sampling must be 'lhs' or 'random', not {sampling!r}")
     K, dim, samples = _check_dims(K, dim, samples)
+    max_cov = _check_max_cov(max_cov)
     batch_rows = _check_batch_size(batch_size) or min(max(K * samples, 1), DEFAULT_BATCH_ROWS)
     seeds, shared = _seeds(seed, K)
     method = "lhs" if sampling == "lhs" else "mcs"
@@ -234,18 +255,25 @@ def monte_carlo_batch(g_batch: GBatch, K: int, dim: int, samples: int, *, seed=0
         failed = bad | (vals < 0.0)
         failures = int(np.count_nonzero(failed))
         pf = failures / samples
+        se = math.sqrt(pf * (1.0 - pf) / samples)
+        rarer = min(failures, samples - failures)
+        cov = se / (rarer / samples) if rarer else math.inf  # of the rarer of P_f and R
+        what = (f"coefficient of variation {cov:.3g}" if rarer else
+                f"no {'failed' if failures == 0 else 'safe'} sample, so the coefficient of variation is infinite")
         return _sampling_result(
-            pf=pf, se=math.sqrt(pf * (1.0 - pf) / samples), ci=wilson_interval(failures, samples),
+            pf=pf, se=se, ci=wilson_interval(failures, samples),
             ci_method="wilson", design_point=_most_probable(u, failed), n=samples,
             failures=failures, calls=calls, nonfinite=int(np.count_nonzero(bad)), method=method,
-            seed=seeds[k], message=f"{method}: {failures} failures in {samples} samples",
+            seed=seeds[k], message=f"{method}: {failures} failures in {samples} samples, {what}",
+            cov=cov, max_cov=max_cov,
         )
 
     return _evaluate_stacked(g_batch, K, samples, draw, finish, batch_rows)
 
 
 def monte_carlo(g: Callable[[np.ndarray], np.ndarray], dim: int, samples: int, *,
-                seed=0, sampling: str = "lhs", batch_size: int | None = None) -> SamplingResult:
+                seed=0, sampling: str = "lhs", batch_size: int | None = None,
+                max_cov: float = DEFAULT_MAX_COV) -> SamplingResult:
     """Monte Carlo estimate of ``P_f = P[g(U) < 0]``, ``U ~ N(0, I_dim)``.
 
     Parameters
@@ -259,28 +287,36 @@ def monte_carlo(g: Callable[[np.ndarray], np.ndarray], dim: int, samples: int, *
         results.
     batch_size
         Points per call of ``g`` (default: all samples in one call).
+    max_cov
+        Largest coefficient of variation of a converged estimate (default 0.1): the
+        result is not converged (``status`` 5) when that of the rarer of ``P_f`` and
+        ``R`` is larger, e.g. with fewer than about 100 failures (or safe samples); with
+        none it is infinite. ``math.inf`` accepts any estimate.
 
     Notes
     -----
-    ``std_error = sqrt(p (1 - p) / n)`` and ``ci95`` is the Wilson score interval
-    (``ci_method="wilson"``). For LHS these are the plain-MC formulas: LHS never has a
-    larger variance than plain MC with one sample fewer (Owen 1997) and has a much smaller
-    one for monotone limit states, so they are conservative for LHS.
+    ``std_error = sqrt(p (1 - p) / n)``, ``coefficient_of_variation = std_error /
+    min(p, 1 - p)`` and ``ci95`` is the Wilson score interval (``ci_method="wilson"``).
+    For LHS these are the plain-MC formulas: LHS never has a larger variance than plain MC
+    with one sample fewer (Owen 1997) and has a much smaller one for monotone limit
+    states, so they are conservative for LHS.
     """
     batch_size = _check_batch_size(batch_size) or max(int(samples), 1)
     return monte_carlo_batch(lambda u, k: g(u), 1, dim, samples, seed=seed, sampling=sampling,
-                             batch_size=batch_size)[0]
+                             batch_size=batch_size, max_cov=max_cov)[0]
 
 
 # --------------------------------------------------------------------- importance sampling
 def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, samples: int, *,
                               seed=0, batch_size: int | None = None,
-                              target: str | Sequence[str] = "failure") -> list[SamplingResult]:
+                              target: str | Sequence[str] = "failure",
+                              max_cov: float = DEFAULT_MAX_COV) -> list[SamplingResult]:
     """:func:`importance_sampling` for K limit states at once; ``centers`` is ``(K, dim)``
     (or ``(dim,)`` for all), ``target`` one value or K values. Stacking and seeds as in
     :func:`monte_carlo_batch` (one seed: the same standard-normal draws shifted to each
     problem's centre)."""
     K, dim, samples = _check_dims(K, dim, samples, min_samples=2)
+    max_cov = _check_max_cov(max_cov)
     C = np.asarray(centers, dtype=float)
     if C.shape == (dim,):
         C = np.broadcast_to(C, (K, dim))
@@ -332,7 +368,7 @@ def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, sample
             pf=pf, se=se, ci=ci, ci_method="normal", design_point=_most_probable(v, failed),
             n=samples, failures=failures, calls=calls, nonfinite=int(np.count_nonzero(bad)),
             method="is", seed=seeds[k], ps=ps, ps_ci=ps_ci, informative=hits > 0,
-            message=f"is: {failures} failures in {samples} samples, {what}",
+            message=f"is: {failures} failures in {samples} samples, {what}", cov=cov, max_cov=max_cov,
         )
 
     return _evaluate_stacked(g_batch, K, samples, draw, finish, batch_rows)
@@ -340,7 +376,7 @@ def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, sample
 
 def importance_sampling(g: Callable[[np.ndarray], np.ndarray], dim: int, center, samples: int,
                         *, seed=0, batch_size: int | None = None,
-                        target: str = "failure") -> SamplingResult:
+                        target: str = "failure", max_cov: float = DEFAULT_MAX_COV) -> SamplingResult:
     """Importance-sampling estimate of ``P_f`` with sampling density ``N(center, I)``.
 
     ``P_f ~ mean(1[g(v) < 0] w(v))`` with ``w(v) = phi(v) / phi(v - center)
@@ -354,10 +390,13 @@ def importance_sampling(g: Callable[[np.ndarray], np.ndarray], dim: int, center,
     ``target="safe"`` estimates the safe probability ``P_s`` the same way and reports
     ``P_f = 1 - P_s``: use it when the mean point fails (``beta < 0``, ``P_f > 1/2``),
     where the failure indicator weighted around the design point has a huge variance.
+
+    ``coefficient_of_variation`` is ``std_error`` over the estimated probability; above
+    ``max_cov`` (default 0.1) the result is not converged (``status`` 5).
     """
     c = np.asarray(center, dtype=float).reshape(-1)
     if c.shape != (int(dim),):
         raise ValueError(f"center must have shape ({int(dim)},), not {c.shape}")
     batch_size = _check_batch_size(batch_size) or max(int(samples), 1)
     return importance_sampling_batch(lambda u, k: g(u), 1, dim, c[None, :], samples, seed=seed,
-                                     batch_size=batch_size, target=target)[0]
+                                     batch_size=batch_size, target=target, max_cov=max_cov)[0]

@@ -68,6 +68,42 @@ def test_wald_free_interval_with_no_failures():
     json.dumps(r.to_dict(), allow_nan=False)  # infinite beta becomes null
 
 
+@pytest.mark.parametrize("failures, converged", [(100, True), (80, False), (900, True), (920, False)])
+def test_converged_means_a_coefficient_of_variation_of_at_most_max_cov(failures, converged):
+    """One-dimensional LHS puts exactly one sample in each of n equiprobable strata, so
+    with the limit state on a stratum boundary exactly ``failures`` samples fail. The
+    coefficient of variation of the rarer estimate is then exactly
+    ``sqrt((1 - p) / (n p))`` with p the rarer share: 0.0949 at 100 of 1000 (converged at
+    the default 0.1), 0.107 at 80 (not); 900 and 920 failures are the same with R rarer."""
+    n = 1000
+    c = norm.isf(failures / n)
+    r = monte_carlo(lambda u: c - u[:, 0], 1, n, seed=5, sampling="lhs")
+    assert r.failures == failures
+    p = min(failures, n - failures) / n
+    assert r.coefficient_of_variation == pytest.approx(math.sqrt((1 - p) / (n * p)), rel=1e-12)
+    assert r.converged is converged and r.status == (0 if converged else 5)
+    assert r.max_cov == 0.1
+    if not converged:
+        assert "coefficient of variation" in r.message and "not converged" in r.message
+    # a looser requirement accepts it
+    assert monte_carlo(lambda u: c - u[:, 0], 1, n, seed=5, sampling="lhs", max_cov=0.2).converged
+
+
+def test_an_estimate_without_rare_samples_is_not_converged():
+    """No failure in 15,000 samples (P_f = Phi(-10)), or no safe sample (its mirror), or 2
+    samples: the estimate carries no accuracy (infinite or large coefficient of
+    variation), so it is not converged; max_cov=inf accepts any estimate."""
+    for beta in (10.0, -10.0):
+        r = monte_carlo(linear(beta), 3, 15000, seed=0)
+        assert r.failures == (0 if beta > 0 else 15000)
+        assert math.isinf(r.coefficient_of_variation) and not r.converged and r.status == 5
+        assert ("no failed sample" if beta > 0 else "no safe sample") in r.message
+        json.dumps(r.to_dict(), allow_nan=False)  # the infinite CoV is null in JSON
+        assert monte_carlo(linear(beta), 3, 15000, seed=0, max_cov=math.inf).converged
+    for seed in range(5):
+        assert not monte_carlo(linear(0.0), 3, 2, seed=seed).converged
+
+
 def test_plain_mc_wilson_interval_covers_at_its_stated_rate():
     # 2000 replications of n = 200 samples, P_f = Phi(-1.2) = 0.115
     reps, n, beta = 2000, 200, 1.2
@@ -203,6 +239,20 @@ def test_importance_sampling_without_a_sample_in_the_domain_is_not_converged():
     assert np.isnan(r.ci95[0]) and np.isnan(r.ci95[1])
 
 
+def test_importance_sampling_with_few_samples_is_not_converged():
+    """10 samples around the exact design point of P_f = 3.2e-5 estimate it with a
+    coefficient of variation (std_error / P_f) far above 0.1: status 5. The 2,000 of the
+    rare-event test above bring it under 0.05, and that estimate is converged."""
+    beta = 4.0
+    center = beta * A / 3.0
+    few = importance_sampling(linear(beta), 3, center, 10, seed=1)
+    assert few.failures > 0
+    assert few.coefficient_of_variation == pytest.approx(few.std_error / few.failure_probability, rel=1e-12)
+    assert few.coefficient_of_variation > 0.1 and not few.converged and few.status == 5
+    many = importance_sampling(linear(beta), 3, center, 2000, seed=1)
+    assert many.coefficient_of_variation < 0.05 and many.converged and many.status == 0
+
+
 def test_importance_sampling_batch_equals_separate_calls():
     betas = [1.0, 3.0, 2.0]
     centers = np.array([b * A / 3.0 for b in betas])
@@ -229,3 +279,8 @@ def test_bad_input_raises_one_clear_error():
         monte_carlo_batch(linear_batch([1.0, 2.0]), 2, 3, 10, seed=[1, 2, 3])
     with pytest.raises(ValueError, match="values"):
         monte_carlo(lambda u: np.zeros(len(u) + 1), 3, 10)
+    for bad in (0.0, -1.0, float("nan"), "0.1", True):
+        with pytest.raises(ValueError, match="max_cov"):
+            monte_carlo(g, 3, 10, max_cov=bad)
+        with pytest.raises(ValueError, match="max_cov"):
+            importance_sampling(g, 3, [0.0, 0.0, 1.0], 10, max_cov=bad)

@@ -46,6 +46,7 @@ def test_service_answers_equal_in_process_answers(ros_env, nodes):
             assert list(res.design_point_names) == list(ref.physical_names)
             if method != "form":
                 assert res.std_error == ref.std_error and list(res.ci95) == list(ref.ci95)
+                assert res.coefficient_of_variation == ref.coefficient_of_variation
 
         des = c.client(EvaluateDesigns, f"{SERVER}/evaluate_designs")
         res = c.call(des, EvaluateDesigns.Request(designs=[design_msg(x) for x in DESIGNS], compute_reliability=True,
@@ -73,6 +74,7 @@ def test_service_answers_equal_in_process_answers(ros_env, nodes):
     ref = design_reliability(DESIGNS[1:2], params, method="lhs", samples=3000, seed=7)[0]
     assert got["reliability"] == ref.reliability and got["model_evaluations"] == ref.evaluations
     assert got["ci95"] == list(ref.ci95) and got["design"] == list(DESIGNS[1])
+    assert got["coefficient_of_variation"] == ref.coefficient_of_variation and got["converged"] == ref.converged
 
 
 def test_bad_request_flood_leaves_the_node_serving(ros_env, nodes):
