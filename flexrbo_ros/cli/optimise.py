@@ -6,11 +6,13 @@ Examples::
     flexrbo optimise --problem I-b --min-reliability 0.33 --json
     flexrbo optimise --problem III-g --min-reliability 0 0.33 0.66 --out runs/III-g
     flexrbo optimise --problem II-d --out runs/II-d --resume     # continue after Ctrl-C
+    flexrbo optimise --problem II-d --out runs/II-d --resume --generations 150   # extend a run
 
 With ``--out DIR``: ``result.json``, ``solutions.csv``, ``history.csv`` (hypervolume per
 generation), ``front.png``, ``hypervolume.png`` and ``checkpoint.pkl`` (rewritten
 atomically after every generation; ``--resume`` continues from it and ends with
-exactly the result of an uninterrupted run). Several ``--min-reliability`` values run
+exactly the result of an uninterrupted run, also when ``--generations`` asks for more
+than the run was started with). Several ``--min-reliability`` values run
 one after the other, each into ``DIR/R<value>/``, plus the combined plot
 ``DIR/fronts.png`` (type III, Fig. 10 style) or ``DIR/optima.png`` (type I).
 """
@@ -46,8 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--crossover-prob", type=float, default=0.8, help="SBX crossover probability (default 0.8)")
     parser.add_argument("--out", metavar="DIR", help="write result.json, solutions.csv, history.csv, "
                         "plots and the per-generation checkpoint into DIR")
-    parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pkl (needs --out; a pickle: resume only "
-                        "checkpoints you wrote yourself)")
+    parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pkl, up to --generations (more than "
+                        "the run had extends it; needs --out; a pickle: resume only checkpoints you wrote yourself)")
     parser.add_argument("--json", action="store_true", help="print the result JSON on stdout")
     parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     add_model_arguments(parser)

@@ -43,7 +43,7 @@ import math
 import os
 import pickle
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -295,6 +295,23 @@ def _run_key(spec, settings, evaluation, params) -> dict:
             "parameters": params.to_dict()}
 
 
+def _set_generations(state: dict, key: dict, generations: int, ckpt: Path) -> None:
+    """Let a resumed run end after ``generations`` (more or fewer than it was started
+    with, but no fewer than it holds): a new ``n_gen`` termination, brought up to date,
+    and the run's total in the history records so far."""
+    algorithm = state["algorithm"]
+    done = algorithm.n_iter - 1 if algorithm.is_initialized else 0  # n_iter: the generation under way
+    if generations < done:
+        raise ValueError(f"checkpoint {ckpt} holds {done} generations; generations must be at least {done}, "
+                         f"got {generations}")
+    if state["key"]["optimiser"].get("generations") != generations:
+        termination = get_termination("n_gen", generations)
+        termination.perc = done / generations  # as pymoo's own update after generation `done`
+        algorithm.termination = termination
+        state["key"] = key
+        state["history"] = [replace(h, generations=generations) for h in state["history"]]
+
+
 def _key_difference(a: dict, b: dict) -> list[str]:
     out = []
     for group in sorted(set(a) | set(b)):
@@ -428,6 +445,10 @@ def optimise(
         Path of the checkpoint, written atomically after every generation. With
         ``resume`` an existing checkpoint of the same run (same problem, settings, seed,
         evaluation and model parameters) is continued; without one the run starts afresh.
+        ``settings.generations`` may differ from the checkpoint's (no smaller than the
+        generations it holds): a finished run is then extended, and ends exactly as an
+        uninterrupted run of that many generations (NSGA-II and GA do not depend on the
+        total).
     progress
         Called after every generation with a :class:`GenerationRecord`.
     cancel
@@ -462,9 +483,10 @@ def optimise(
     state = None
     if resume and ckpt.exists():
         state = load_checkpoint(ckpt, pb)
-        diff = _key_difference(state["key"], key)
+        diff = [d for d in _key_difference(state["key"], key) if d != "optimiser.generations"]
         if diff:
             raise ValueError(f"checkpoint {ckpt} belongs to a different run (differs in {', '.join(diff)})")
+        _set_generations(state, key, settings.generations, ckpt)
     if state is None:
         ideal, nadir = objective_range if objective_range is not None else objective_bounds(spec, params, evaluation)
         algorithm = make_algorithm(spec, settings)

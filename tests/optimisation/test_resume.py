@@ -93,6 +93,39 @@ def test_resume_after_hard_kill_equals_uninterrupted(tmp_path):
     _same(optimise("I-c", settings=OptimiserSettings(**s)), resumed)
 
 
+def test_resume_extends_a_finished_run_to_more_generations(tmp_path):
+    """A finished 3-generation run resumed with generations=6 ends exactly as an
+    uninterrupted 6-generation run (same solutions, history and Generator state); a
+    run cancelled after 2 of 4 resumed with 6 does too; fewer than it holds is refused."""
+    s6 = OptimiserSettings(population=10, generations=6, seed=3)
+    full = optimise("I-c", settings=s6, checkpoint=tmp_path / "full.pkl")
+    short = optimise("I-c", settings=OptimiserSettings(population=10, generations=3, seed=3),
+                     checkpoint=tmp_path / "ext.pkl")
+    assert [h.generation for h in short.history] == [1, 2, 3]
+    with pytest.raises(ValueError, match="holds 3 generations; generations must be at least 3, got 2"):
+        optimise("I-c", settings=OptimiserSettings(population=10, generations=2, seed=3),
+                 checkpoint=tmp_path / "ext.pkl", resume=True)
+    same = optimise("I-c", settings=OptimiserSettings(population=10, generations=3, seed=3),
+                    checkpoint=tmp_path / "ext.pkl", resume=True)  # nothing left to do
+    assert same.resumed and len(same.history) == 3 and result_json(same)["solutions"] == result_json(short)["solutions"]
+    extended = optimise("I-c", settings=s6, checkpoint=tmp_path / "ext.pkl", resume=True)
+    assert extended.resumed and [h.generation for h in extended.history] == [1, 2, 3, 4, 5, 6]
+    _same(full, extended)
+    assert result_json(full)["solutions"] == result_json(extended)["solutions"]
+    a, b = (load_checkpoint(tmp_path / n, None)["algorithm"].random_state.bit_generator.state
+            for n in ("full.pkl", "ext.pkl"))
+    assert a == b
+    # the checkpoint now belongs to the 6-generation run: resuming it with 6 does nothing more
+    again = optimise("I-c", settings=s6, checkpoint=tmp_path / "ext.pkl", resume=True)
+    assert len(again.history) == 6 and result_json(again)["solutions"] == result_json(full)["solutions"]
+
+    progress, cancel = _stop_after(2)
+    part = optimise("I-c", settings=OptimiserSettings(population=10, generations=4, seed=3),
+                    checkpoint=tmp_path / "part.pkl", progress=progress, cancel=cancel)
+    assert part.status == "cancelled"
+    _same(full, optimise("I-c", settings=s6, checkpoint=tmp_path / "part.pkl", resume=True))
+
+
 def test_resume_refuses_another_run(tmp_path):
     s = OptimiserSettings(population=8, generations=2, seed=1)
     optimise("I-b", settings=s, checkpoint=tmp_path / "ck.pkl")
