@@ -59,7 +59,7 @@ def _common(p: argparse.ArgumentParser, timeout: float) -> None:
 
 
 def _reliability_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--method", default="", choices=["", "form", "mcs", "lhs", "is"],
+    p.add_argument("--method", default="", choices=["form", "mcs", "lhs", "is"],
                    help="reliability method (default: the server's, form)")
     p.add_argument("--samples", type=int, default=0, metavar="N",
                    help="samples of mcs/lhs/is (default: the server's, else 15000 for mcs/lhs, 2000 for is)")

@@ -79,14 +79,14 @@ UNCERTAINTY_HELP = "uncertain inputs: lumped E, rho, m_p (D9) or KL random field
 def add_fidelity_argument(parser: argparse.ArgumentParser, default: str = "linear", server_default: bool = False) -> None:
     """``--fidelity linear|nonlinear``; with ``server_default`` an empty default means
     "the server's own"."""
-    choices = ["linear", "nonlinear"] + ([""] if server_default else [])
+    choices = ["linear", "nonlinear"]  # an empty default (the server's) need not be a choice
     parser.add_argument("--fidelity", choices=choices, default="" if server_default else default,
                         help=FIDELITY_HELP + (" (default: the server's)" if server_default else f" (default {default})"))
 
 
 def add_uncertainty_argument(parser: argparse.ArgumentParser, server_default: bool = False) -> None:
     """``--uncertainty lumped|field`` (see :func:`add_fidelity_argument`)."""
-    choices = ["lumped", "field"] + ([""] if server_default else [])
+    choices = ["lumped", "field"]
     parser.add_argument("--uncertainty", choices=choices, default="" if server_default else "lumped",
                         help=UNCERTAINTY_HELP + (" (default: the server's)" if server_default else " (default lumped)"))
 
