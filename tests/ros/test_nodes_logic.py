@@ -14,6 +14,7 @@ from flexrbo_ros.model.nonlinear_response import integrate
 from flexrbo_ros.model.parameters import Design, ManipulatorParameters
 from flexrbo_ros.nodes import conversions as cv
 from flexrbo_ros.nodes.sim_core import SimulatorCore, SimulatorSettings, link_points, run_draw, run_grid
+from flexrbo_ros.nodes.optimiser_node import OptimiserNode
 from flexrbo_ros.nodes.work_split import Gather, balanced_chunks
 
 SHORT = ManipulatorParameters().override({"manoeuvre.duration": 0.2, "manoeuvre.rest_time": 0.1})
@@ -267,6 +268,25 @@ def test_quantities_roundtrip_of_objectives_fields():
 
 
 # ----------------------------------------------------------------------------- optimise goals
+def test_fields_left_out_of_a_request_or_goal_mean_the_defaults():
+    """ros2 service call / ros2 action send_goal fill the fields a user leaves out with the
+    interface's defaults: the seeds must then mean "the default" (-1), not seed 0."""
+    from flexrbo_interfaces.action import Optimise
+    from flexrbo_interfaces.srv import EvaluateDesigns, EvaluateReliability
+
+    from flexrbo_ros.nodes.rosutil import to_dict
+
+    d = cv.ServiceDefaults(method="lhs", samples=500, seed=3)
+    req = EvaluateReliability.Request()
+    q = cv.reliability_query(DESIGN, req.method, req.samples, req.seed, req.fidelity, req.uncertainty, defaults=d)
+    assert q.seed == 3
+    req = EvaluateDesigns.Request()
+    assert (req.seed, req.sigma_seed) == (-1, -1)
+    goal = to_dict(Optimise.Goal(problem="II-d"))
+    job = cv.optimise_job(**{k: goal[k] for k in OptimiserNode.GOAL_FIELDS}, output_root="/tmp/r")
+    assert job.settings.seed == 1 and job.evaluation.seed == 0  # flexrbo optimise's defaults
+
+
 def test_optimise_goals_take_the_in_process_defaults_and_refuse_with_a_reason():
     job = cv.optimise_job("II-d", output_root="/tmp/r")
     assert (job.settings.population, job.settings.generations, job.settings.seed) == (45, 100, 1)
