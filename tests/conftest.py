@@ -25,3 +25,5 @@ def pytest_configure(config) -> None:
     # a private domain even when the shell has one (FLEXRBO_TEST_DOMAIN_ID pins it)
     os.environ["ROS_DOMAIN_ID"] = str(private_domain_id())
     os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="flexrbo-test-roslog-"))
+    # checkpoints signed with a key of this test run, never the user's own
+    os.environ["FLEXRBO_CHECKPOINT_KEY"] = os.path.join(tempfile.mkdtemp(prefix="flexrbo-test-key-"), "checkpoint.key")

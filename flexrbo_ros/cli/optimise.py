@@ -49,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", help="write result.json, solutions.csv, history.csv, "
                         "plots and the per-generation checkpoint into DIR")
     parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pkl, up to --generations (more than "
-                        "the run had extends it; needs --out; a pickle: resume only checkpoints you wrote yourself)")
+                        "the run had extends it; needs --out; only checkpoints signed with your key, see flexrbo_ros.optimisation.checkpoint)")
     parser.add_argument("--json", action="store_true", help="print the result JSON on stdout")
     parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     add_model_arguments(parser)

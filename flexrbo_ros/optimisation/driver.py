@@ -26,7 +26,9 @@ Randomness: pymoo 0.6.2 draws every random number from ``algorithm.random_state`
 selection, crossover, mutation and survival. The checkpoint pickles the whole
 algorithm (population, generation counter, termination, that Generator with its exact
 bit-generator state); the problem (which holds the evaluator, possibly a ROS client)
-is left out by ``persistent_id`` and reattached on load. So a resumed run replays
+is left out by ``persistent_id`` and reattached on load; the file is signed with a
+per-user key and refused unread when the signature fails (:mod:`.checkpoint`). So a
+resumed run replays
 exactly the random stream of an uninterrupted one, and since the evaluator is a
 deterministic function of the design, it ends with exactly the same result.
 
@@ -38,10 +40,8 @@ length ``1.1 - f``). Fixed bounds make it comparable across generations and runs
 
 from __future__ import annotations
 
-import io
 import math
 import os
-import pickle
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -59,11 +59,10 @@ from pymoo.termination import get_termination
 
 from flexrbo_ros.model.parameters import ManipulatorParameters
 
-from flexrbo_ros.atomic import atomic_write_bytes
+from .checkpoint import CHECKPOINT_FORMAT, load_checkpoint, save_checkpoint
 from .evaluation import EvaluationSettings, InProcessEvaluator
 from .problems import REPORTED, Evaluator, ProblemSpec, RBDOProblem, check_quantities, constraint_values, problem_spec, to_design
 
-CHECKPOINT_FORMAT = 1
 HV_REFERENCE = 1.1  #: reference point of the hypervolume in every normalised objective
 
 
@@ -247,47 +246,6 @@ class OptimisationResult:
             "history": [r.to_dict() for r in self.history],
             "parameters": self.params,
         }
-
-
-# --------------------------------------------------------------------------- checkpoint
-
-class _Pickler(pickle.Pickler):
-    def __init__(self, f, problem):
-        super().__init__(f, protocol=pickle.HIGHEST_PROTOCOL)
-        self._problem = problem
-
-    def persistent_id(self, o):
-        return "problem" if o is self._problem else None
-
-
-class _Unpickler(pickle.Unpickler):
-    def __init__(self, f, problem):
-        super().__init__(f)
-        self._problem = problem
-
-    def persistent_load(self, pid):
-        if pid != "problem":
-            raise pickle.UnpicklingError(f"unknown persistent id {pid!r}")
-        return self._problem
-
-
-def save_checkpoint(path: Path, state: dict, problem: RBDOProblem) -> None:
-    """Pickle ``state`` (with the algorithm; the problem left out) atomically to ``path``."""
-    buf = io.BytesIO()
-    _Pickler(buf, problem).dump(state)
-    atomic_write_bytes(path, buf.getvalue())
-
-
-def load_checkpoint(path: Path, problem: RBDOProblem) -> dict:
-    """Load a checkpoint written by :func:`save_checkpoint`, reattaching ``problem``."""
-    try:
-        with open(path, "rb") as f:
-            state = _Unpickler(f, problem).load()
-    except Exception as exc:  # a damaged or foreign file fails in many ways inside pickle
-        raise ValueError(f"cannot read checkpoint {path}: {type(exc).__name__}: {exc}") from None
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path} is not a flexrbo optimisation checkpoint (format {CHECKPOINT_FORMAT})")
-    return state
 
 
 def _run_key(spec, settings, evaluation, params) -> dict:

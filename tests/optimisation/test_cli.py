@@ -101,7 +101,7 @@ def test_a_damaged_checkpoint_is_named_in_one_line(tmp_path, capsys):
     rc, _, err = _run(capsys, "optimise", "--problem", "I-b", "--population", "8", "--generations", "2",
                       "--out", str(tmp_path), "--resume")
     assert rc == 2 and err.count("\n") == 1
-    assert err.startswith("flexrbo: error: cannot read checkpoint") and "checkpoint.pkl" in err
+    assert err.startswith("flexrbo: error: ") and "checkpoint.pkl is not a flexrbo optimisation checkpoint" in err
 
 
 def test_optimise_several_bounds_writes_fronts(tmp_path, capsys):

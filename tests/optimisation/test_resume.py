@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import pickle
 import subprocess
 import sys
 import textwrap
@@ -13,7 +14,7 @@ import pytest
 
 from flexrbo_ros.optimisation import OptimiserSettings, optimise
 from flexrbo_ros import atomic
-from flexrbo_ros.optimisation.driver import load_checkpoint
+from flexrbo_ros.optimisation.checkpoint import load_checkpoint
 from flexrbo_ros.optimisation.output import result_json
 
 REPO = Path(__file__).resolve().parents[2]
@@ -135,8 +136,52 @@ def test_resume_refuses_another_run(tmp_path):
     with pytest.raises(ValueError, match="problem.min_reliability"):
         optimise("I-b", min_reliability=0.5, settings=s, checkpoint=tmp_path / "ck.pkl", resume=True)
     (tmp_path / "junk.pkl").write_bytes(b"not a pickle")
-    with pytest.raises(ValueError, match="cannot read checkpoint"):
+    with pytest.raises(ValueError, match="is not a flexrbo optimisation checkpoint"):
         optimise("I-b", settings=s, checkpoint=tmp_path / "junk.pkl", resume=True)
+
+
+class _Payload:
+    """Unpickling this runs code: it creates the file ``marker``."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_resume_refuses_a_checkpoint_it_did_not_sign_without_unpickling_it(tmp_path, monkeypatch):
+    """A checkpoint path can come from any client (an Optimise goal's output_dir): a forged
+    pickle, a signed file altered by one byte, and a checkpoint signed with another user's
+    key are all refused, and the forged payload never runs."""
+    from flexrbo_ros.optimisation import checkpoint as ck
+
+    s = OptimiserSettings(population=8, generations=2, seed=1)
+    marker = tmp_path / "payload_ran"
+    forged = tmp_path / "forged.pkl"
+    forged.write_bytes(pickle.dumps(_Payload(marker)))
+    with pytest.raises(ValueError, match="is not a flexrbo optimisation checkpoint"):
+        optimise("I-b", settings=s, checkpoint=forged, resume=True)
+    # the same payload behind our header and a made-up signature
+    forged.write_bytes(ck._MAGIC + b"\0" * ck._MAC_BYTES + pickle.dumps(_Payload(marker)))
+    with pytest.raises(ValueError, match="not signed with this user's key"):
+        optimise("I-b", settings=s, checkpoint=forged, resume=True)
+    assert not marker.exists()
+
+    good = tmp_path / "good.pkl"
+    optimise("I-b", settings=s, checkpoint=good)
+    data = bytearray(good.read_bytes())
+    data[-5] ^= 1
+    (tmp_path / "altered.pkl").write_bytes(bytes(data))
+    with pytest.raises(ValueError, match="not signed with this user's key"):
+        optimise("I-b", settings=s, checkpoint=tmp_path / "altered.pkl", resume=True)
+
+    monkeypatch.setenv("FLEXRBO_CHECKPOINT_KEY", str(tmp_path / "other_user.key"))
+    with pytest.raises(ValueError, match="not signed with this user's key"):
+        optimise("I-b", settings=s, checkpoint=good, resume=True)
+    optimise("I-b", settings=s, checkpoint=tmp_path / "theirs.pkl")  # makes and uses the other key
+    assert (tmp_path / "other_user.key").stat().st_mode & 0o777 == 0o600
+    assert load_checkpoint(tmp_path / "theirs.pkl", None)["format"] == ck.CHECKPOINT_FORMAT
 
 
 def test_resume_without_checkpoint_starts_afresh(tmp_path):

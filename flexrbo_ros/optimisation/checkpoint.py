@@ -1,0 +1,125 @@
+"""Signed optimisation checkpoints: a pickle that only its author's processes will load.
+
+A checkpoint pickles the whole pymoo algorithm (see :mod:`.driver`), and loading a
+pickle runs whatever code it names. A checkpoint path can come from outside the
+process (``--out`` of a shared folder, the ``output_dir`` of an Optimise goal sent by
+any client on the DDS domain), so every checkpoint carries an HMAC-SHA256 of its bytes
+under a per-user secret key, and a file whose signature does not verify is refused
+before a byte of it is unpickled.
+
+The key: the file named by ``FLEXRBO_CHECKPOINT_KEY``, else
+``$XDG_CONFIG_HOME/flexrbo/checkpoint.key`` (``~/.config/...``): 32 random bytes,
+created on the first save with mode 0600. Processes of the same user share it, so a run
+checkpointed by the optimiser node resumes in ``flexrbo optimise`` and back. Delete it
+and every earlier checkpoint becomes unreadable (start those runs afresh).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import io
+import os
+import pickle
+import secrets
+from pathlib import Path
+from typing import Any
+
+from flexrbo_ros.atomic import atomic_write_bytes
+
+__all__ = ["CHECKPOINT_FORMAT", "key_path", "save_checkpoint", "load_checkpoint"]
+
+CHECKPOINT_FORMAT = 2  #: 2: signed (1 was a bare pickle)
+_MAGIC = b"flexrbo-checkpoint hmac-sha256\n"
+_MAC_BYTES = hashlib.sha256().digest_size
+
+
+def key_path() -> Path:
+    """Where the signing key lives (see the module docstring)."""
+    explicit = os.environ.get("FLEXRBO_CHECKPOINT_KEY")
+    if explicit:
+        return Path(explicit)
+    base = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
+    return Path(base) / "flexrbo" / "checkpoint.key"
+
+
+def _key(create: bool) -> bytes | None:
+    path = key_path()
+    try:
+        return _read_key(path)
+    except FileNotFoundError:
+        if not create:
+            return None
+    path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except FileExistsError:  # another process made it first
+        return _read_key(path)
+    with os.fdopen(fd, "wb") as f:
+        f.write(secrets.token_bytes(32))
+        f.flush()
+        os.fsync(f.fileno())
+    return _read_key(path)
+
+
+def _read_key(path: Path) -> bytes:
+    key = path.read_bytes()
+    if len(key) < 16:
+        raise ValueError(f"checkpoint key {path} is too short ({len(key)} bytes); delete it to make a new one")
+    return key
+
+
+class _Pickler(pickle.Pickler):
+    def __init__(self, f, problem):
+        super().__init__(f, protocol=pickle.HIGHEST_PROTOCOL)
+        self._problem = problem
+
+    def persistent_id(self, o):
+        return "problem" if o is self._problem else None
+
+
+class _Unpickler(pickle.Unpickler):
+    def __init__(self, f, problem):
+        super().__init__(f)
+        self._problem = problem
+
+    def persistent_load(self, pid):
+        if pid != "problem":
+            raise pickle.UnpicklingError(f"unknown persistent id {pid!r}")
+        return self._problem
+
+
+def save_checkpoint(path: str | os.PathLike, state: dict, problem: Any) -> None:
+    """Pickle ``state`` (``problem`` left out, reattached on load), sign it and write it
+    atomically to ``path``."""
+    buf = io.BytesIO()
+    _Pickler(buf, problem).dump(state)
+    payload = buf.getvalue()
+    mac = hmac.new(_key(create=True), payload, hashlib.sha256).digest()
+    atomic_write_bytes(Path(path), _MAGIC + mac + payload)
+
+
+def load_checkpoint(path: str | os.PathLike, problem: Any) -> dict:
+    """The state saved by :func:`save_checkpoint`, ``problem`` reattached; ValueError
+    (one line) for a file that is not a checkpoint, is damaged, or was not signed with
+    this user's key (then nothing of it is unpickled)."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ValueError(f"cannot read checkpoint {path}: {exc.strerror or exc}") from None
+    if not data.startswith(_MAGIC) or len(data) < len(_MAGIC) + _MAC_BYTES:
+        raise ValueError(f"{path} is not a flexrbo optimisation checkpoint (format {CHECKPOINT_FORMAT}, signed); "
+                         f"start the run afresh")
+    mac, payload = data[len(_MAGIC):len(_MAGIC) + _MAC_BYTES], data[len(_MAGIC) + _MAC_BYTES:]
+    key = _key(create=False)
+    if key is None or not hmac.compare_digest(mac, hmac.new(key, payload, hashlib.sha256).digest()):
+        raise ValueError(f"checkpoint {path} was not signed with this user's key ({key_path()}), or it was altered: "
+                         f"refused unread (loading a pickle runs code); start the run afresh")
+    try:
+        state = _Unpickler(io.BytesIO(payload), problem).load()
+    except Exception as exc:  # a signed file of another version fails in many ways inside pickle
+        raise ValueError(f"cannot read checkpoint {path}: {type(exc).__name__}: {exc}") from None
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{path} is not a flexrbo optimisation checkpoint (format {CHECKPOINT_FORMAT})")
+    return state
