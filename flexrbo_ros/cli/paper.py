@@ -2,7 +2,8 @@
 
 Writes ``DIR/report.md`` with its figures (``DIR/fig*.png``) and the optimisation runs
 (``DIR/runs/<problem>[/R<bound>]/``: result.json, solutions.csv, history.csv, plots and
-a checkpoint, so an interrupted report resumes where it stopped). Sections follow the
+a checkpoint, so an interrupted report resumes where it stopped; a run of another
+scale or with other parameters in the same folder starts afresh). Sections follow the
 paper: Fig. 4 (frequency convergence, manoeuvre and tip response, FRF), Fig. 5 (KL
 eigenpairs), Fig. 6 (MCS convergence), Fig. 7 (envelopes), Table 2 (FORM vs MCS), Fig. 8
 (reliability and objectives over (h, b)), Figs. 9-10 and Table 4 (the optimisations).
@@ -375,6 +376,7 @@ def section_fig8(ctx: Context) -> str:
 # ---- Figs. 9-10, Table 4 ---------------------------------------------------------------
 
 def _run(ctx: Context, name: str, bound: float | None):
+    from flexrbo_ros.optimisation.checkpoint import CheckpointError
     from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
     from flexrbo_ros.optimisation.evaluation import EvaluationSettings
     from flexrbo_ros.optimisation.output import checkpoint_path, write_outputs
@@ -384,9 +386,14 @@ def _run(ctx: Context, name: str, bound: float | None):
     folder = ctx.out / "runs" / name / (f"R{bound:g}" if spec.reliability_constraint else "")
     folder.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
-    res = optimise(spec, params=ctx.params, evaluation=EvaluationSettings(),
-                   settings=OptimiserSettings(population=ctx.population, generations=ctx.generations, seed=ctx.seed),
-                   checkpoint=checkpoint_path(folder), resume=True)
+    kw = dict(params=ctx.params, evaluation=EvaluationSettings(),
+              settings=OptimiserSettings(population=ctx.population, generations=ctx.generations, seed=ctx.seed),
+              checkpoint=checkpoint_path(folder))
+    try:  # an interrupted report resumes its runs
+        res = optimise(spec, resume=True, **kw)
+    except CheckpointError as exc:  # another scale, other parameters, or not resumable: run it afresh
+        _note(f"{spec.label}: {exc}; running it afresh")
+        res = optimise(spec, resume=False, **kw)
     write_outputs(res, folder)
     _note(f"{spec.label}: {len(res.solutions)} solution(s), {res.evaluations} designs in {time.perf_counter() - t:.1f} s")
     return res

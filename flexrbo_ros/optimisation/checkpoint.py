@@ -27,11 +27,15 @@ from typing import Any
 
 from flexrbo_ros.atomic import atomic_write_bytes
 
-__all__ = ["CHECKPOINT_FORMAT", "key_path", "save_checkpoint", "load_checkpoint"]
+__all__ = ["CHECKPOINT_FORMAT", "CheckpointError", "key_path", "save_checkpoint", "load_checkpoint"]
 
 CHECKPOINT_FORMAT = 2  #: 2: signed (1 was a bare pickle)
 _MAGIC = b"flexrbo-checkpoint hmac-sha256\n"
 _MAC_BYTES = hashlib.sha256().digest_size
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be resumed: unreadable, unsigned, damaged, or of another run."""
 
 
 def key_path() -> Path:
@@ -65,7 +69,7 @@ def _key(create: bool) -> bytes | None:
 def _read_key(path: Path) -> bytes:
     key = path.read_bytes()
     if len(key) < 16:
-        raise ValueError(f"checkpoint key {path} is too short ({len(key)} bytes); delete it to make a new one")
+        raise CheckpointError(f"checkpoint key {path} is too short ({len(key)} bytes); delete it to make a new one")
     return key
 
 
@@ -100,26 +104,26 @@ def save_checkpoint(path: str | os.PathLike, state: dict, problem: Any) -> None:
 
 
 def load_checkpoint(path: str | os.PathLike, problem: Any) -> dict:
-    """The state saved by :func:`save_checkpoint`, ``problem`` reattached; ValueError
+    """The state saved by :func:`save_checkpoint`, ``problem`` reattached; CheckpointError
     (one line) for a file that is not a checkpoint, is damaged, or was not signed with
     this user's key (then nothing of it is unpickled)."""
     path = Path(path)
     try:
         data = path.read_bytes()
     except OSError as exc:
-        raise ValueError(f"cannot read checkpoint {path}: {exc.strerror or exc}") from None
+        raise CheckpointError(f"cannot read checkpoint {path}: {exc.strerror or exc}") from None
     if not data.startswith(_MAGIC) or len(data) < len(_MAGIC) + _MAC_BYTES:
-        raise ValueError(f"{path} is not a flexrbo optimisation checkpoint (format {CHECKPOINT_FORMAT}, signed); "
+        raise CheckpointError(f"{path} is not a flexrbo optimisation checkpoint (format {CHECKPOINT_FORMAT}, signed); "
                          f"start the run afresh")
     mac, payload = data[len(_MAGIC):len(_MAGIC) + _MAC_BYTES], data[len(_MAGIC) + _MAC_BYTES:]
     key = _key(create=False)
     if key is None or not hmac.compare_digest(mac, hmac.new(key, payload, hashlib.sha256).digest()):
-        raise ValueError(f"checkpoint {path} was not signed with this user's key ({key_path()}), or it was altered: "
+        raise CheckpointError(f"checkpoint {path} was not signed with this user's key ({key_path()}), or it was altered: "
                          f"refused unread (loading a pickle runs code); start the run afresh")
     try:
         state = _Unpickler(io.BytesIO(payload), problem).load()
     except Exception as exc:  # a signed file of another version fails in many ways inside pickle
-        raise ValueError(f"cannot read checkpoint {path}: {type(exc).__name__}: {exc}") from None
+        raise CheckpointError(f"cannot read checkpoint {path}: {type(exc).__name__}: {exc}") from None
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path} is not a flexrbo optimisation checkpoint (format {CHECKPOINT_FORMAT})")
+        raise CheckpointError(f"{path} is not a flexrbo optimisation checkpoint (format {CHECKPOINT_FORMAT})")
     return state

@@ -59,7 +59,7 @@ from pymoo.termination import get_termination
 
 from flexrbo_ros.model.parameters import ManipulatorParameters
 
-from .checkpoint import CHECKPOINT_FORMAT, load_checkpoint, save_checkpoint
+from .checkpoint import CHECKPOINT_FORMAT, CheckpointError, load_checkpoint, save_checkpoint
 from .evaluation import EvaluationSettings, InProcessEvaluator
 from .problems import REPORTED, Evaluator, ProblemSpec, RBDOProblem, check_quantities, constraint_values, problem_spec, to_design
 
@@ -260,7 +260,7 @@ def _set_generations(state: dict, key: dict, generations: int, ckpt: Path) -> No
     algorithm = state["algorithm"]
     done = algorithm.n_iter - 1 if algorithm.is_initialized else 0  # n_iter: the generation under way
     if generations < done:
-        raise ValueError(f"checkpoint {ckpt} holds {done} generations; generations must be at least {done}, "
+        raise CheckpointError(f"checkpoint {ckpt} holds {done} generations; generations must be at least {done}, "
                          f"got {generations}")
     if state["key"]["optimiser"].get("generations") != generations:
         termination = get_termination("n_gen", generations)
@@ -443,7 +443,7 @@ def optimise(
         state = load_checkpoint(ckpt, pb)
         diff = [d for d in _key_difference(state["key"], key) if d != "optimiser.generations"]
         if diff:
-            raise ValueError(f"checkpoint {ckpt} belongs to a different run (differs in {', '.join(diff)})")
+            raise CheckpointError(f"checkpoint {ckpt} belongs to a different run (differs in {', '.join(diff)})")
         _set_generations(state, key, settings.generations, ckpt)
     if state is None:
         ideal, nadir = objective_range if objective_range is not None else objective_bounds(spec, params, evaluation)

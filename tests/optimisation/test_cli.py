@@ -127,6 +127,20 @@ def test_optimise_bad_input_is_one_line(capsys, argv, message):
     assert err.count("\n") == 1 and err.startswith("flexrbo: error:") and message in err
 
 
+def test_paper_reruns_at_another_scale_in_the_same_folder(tmp_path, capsys):
+    """The report resumes its runs when it can and runs them afresh when the folder holds
+    runs of another scale (it stopped with 'belongs to a different run' after every other
+    section had been recomputed)."""
+    argv = ["paper", "--out", str(tmp_path), "--quick", "--sections", "optimisation", "--generations", "1"]
+    rc, _, err = _run(capsys, *argv, "--population", "6")
+    assert rc == 0, err
+    rc, _, err = _run(capsys, *argv, "--population", "8")
+    assert rc == 0, err
+    assert "differs in optimiser.population" in err and "running it afresh" in err
+    res = json.loads((tmp_path / "runs" / "II-d" / "result.json").read_text())
+    assert res["settings"]["optimiser"]["population"] == 8 and res["evaluations"] == 8
+
+
 def test_paper_report_section(tmp_path, capsys):
     rc, out, err = _run(capsys, "paper", "--out", str(tmp_path), "--quick", "--sections", "kl")
     assert rc == 0, err
