@@ -44,12 +44,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Generator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from scipy.special import ndtr  # Phi; what scipy.stats.norm.cdf/sf call, without their ~0.1 ms overhead
 
+from flexrbo_ros.reliability.checks import count, limit_state_values
 from flexrbo_ros.reliability.result import FormResult
 
 __all__ = ["form", "form_batch"]
@@ -285,7 +286,8 @@ def _run_start(u0: np.ndarray, opt: _Options, shared: _Shared) -> Generator[np.n
                 BEYOND,
                 f"the design point lies beyond beta_max={opt.beta_max:g} (|u| = {unorm:.3g}, its "
                 f"linearised estimate {float(np.linalg.norm(u_hl)):.3g}): the reliability is {side} "
-                f"to within Phi(-beta_max) = {sf:.1e} under the linearisation; not converged",
+                f"to within Phi(-beta_max) = {sf:.1e} under the linearisation of this search (FORM is "
+                f"local: a nearer design point elsewhere is not excluded); not converged",
             )
         if opt.method == "hlrf":
             u, gu = u_hl, None
@@ -423,7 +425,10 @@ def _run_problem(starts: np.ndarray, opt: _Options) -> Generator[np.ndarray, np.
     at the origin), enforcing the per-problem evaluation budget in start order."""
     n_starts, dim = starts.shape
     shared = _Shared()
-    gens = [_run_start(s, opt, shared) for s in starts]
+    # the starts see g / s, s = g_scale or |g(0)| (1 if g(0) == 0): the iteration is then
+    # the same for g scaled by 1e-300 or 1e300 (|grad g|^2 no longer under- or overflows)
+    s, g0_raw = 1.0, None
+    gens = [_run_start(u0, replace(opt, g_scale=1.0), shared) for u0 in starts]
     pending: dict[int, np.ndarray] = {i: next(gen) for i, gen in enumerate(gens)}
     outcomes: list[_Outcome | None] = [None] * n_starts
     zero_from_primary = not np.any(starts[0] != 0.0)
@@ -459,9 +464,16 @@ def _run_problem(starts: np.ndarray, opt: _Options) -> Generator[np.ndarray, np.
         used += size
         calls += 1
         if first:
-            shared.g0 = float(vals[0])  # u = 0 is row 0 either way
+            g0 = float(vals[0])  # u = 0 is row 0 either way
+            if opt.g_scale is not None:
+                s = opt.g_scale
+            elif math.isfinite(g0) and g0 != 0.0:
+                s = abs(g0)
+            shared.g0, g0_raw = g0 / s, g0
             vals = vals[extra:]
             first = False
+        if s != 1.0:
+            vals = vals / s
         offset = 0
         for i, req in zip(taken, parts[extra:]):
             v = vals[offset:offset + len(req)]
@@ -490,7 +502,10 @@ def _run_problem(starts: np.ndarray, opt: _Options) -> Generator[np.ndarray, np.
     if used == 0 and best.status == BUDGET:
         message = (f"evaluation budget exhausted before the first call: max_evaluations="
                    f"{budget} is smaller than one gradient stencil; not converged")
-    return _make_result(best, shared.g0, opt, used, calls, iterations, n_starts, len(conv), message)
+    if s != 1.0:  # back to g's own units
+        best.gu = best.gu * s
+        best.history = [(u, gu * s) for u, gu in best.history]
+    return _make_result(best, g0_raw, opt, used, calls, iterations, n_starts, len(conv), message)
 
 
 # --------------------------------------------------------------------------- public API
@@ -584,21 +599,19 @@ def form_batch(
     and drop out; each result equals that of a separate :func:`form` call with
     ``g = lambda u: g_batch(u, full(len(u), k))``.
     """
-    if isinstance(dims_or_K, (int, np.integer)):
-        K = int(dims_or_K)
+    if isinstance(dims_or_K, (int, np.integer, float, bool, np.bool_)):
+        K = count("K", dims_or_K, 0)
         if dim is None:
             raise ValueError("form_batch(g_batch, K, dim): dim is required when K is given")
     else:
-        dims = [int(d) for d in dims_or_K]
+        dims = [count("dim", d, 1) for d in dims_or_K]
         K = len(dims)
         if K and any(d != dims[0] for d in dims):
             raise ValueError("all problems of a batch must have the same dim (rows are stacked)")
         if dim is not None and K and dims[0] != dim:
             raise ValueError("dim disagrees with dims_or_K")
         dim = dims[0] if K else (dim or 1)
-    dim = int(dim)
-    if K < 0 or dim < 1:
-        raise ValueError("K must be >= 0 and dim >= 1")
+    dim = count("dim", dim, 1)
     opt = _options(method, tol, stationarity_tol, max_iterations, max_evaluations, fd_step,
                    fd_scheme, line_search_points, g_scale, step_tol, recentre, beta_max, speculative,
                    projection)
@@ -612,7 +625,11 @@ def form_batch(
             raise ValueError(f"u0 must have shape ({dim},) or ({K}, {dim}), not {U0.shape}")
     if seed is not None and not isinstance(seed, (int, np.integer, np.random.SeedSequence,
                                                    np.random.Generator, np.random.BitGenerator)):
-        seeds = list(seed)
+        try:
+            seeds = list(seed)
+        except TypeError:
+            raise ValueError(f"seed must be an int, a numpy SeedSequence or Generator, or a sequence of K={K} of "
+                             f"them, got {seed!r}") from None
         if len(seeds) != K:
             raise ValueError(f"seed must be one value or a sequence of K={K} seeds")
     else:
@@ -633,9 +650,7 @@ def form_batch(
         counts = [len(r) for r in reqs]
         pts = np.concatenate(reqs, axis=0)
         k_index = np.repeat(np.asarray(ks, dtype=int), counts)
-        vals = np.asarray(g_batch(pts, k_index), dtype=float).reshape(-1)
-        if vals.shape != (len(pts),):
-            raise ValueError(f"limit state returned {vals.size} values for {len(pts)} points")
+        vals = limit_state_values(g_batch(pts, k_index), len(pts))
         offset = 0
         for k, n in zip(ks, counts):
             v = vals[offset:offset + n].copy()
@@ -683,8 +698,10 @@ def form(g: Callable[[np.ndarray], np.ndarray], dim: int, **options: Any) -> For
         to the whole batch), which otherwise shows up as noise in the differences.
     beta_max
         Far-tail cut-off (default None: none). When an iterate and its HL-RF estimate
-        both lie beyond ``beta_max``, FORM stops with ``status=7``: the reliability is 0
-        or 1 to within ``Phi(-beta_max)`` and more iterations would not change it.
+        both lie beyond ``beta_max``, FORM stops with ``status=7``: along this search the
+        reliability is 0 or 1 to within ``Phi(-beta_max)`` and more iterations would not
+        change it (FORM is local: a nearer design point elsewhere, e.g. at a kink of the
+        limit state, is not excluded).
     max_iterations
         Maximum number of iterations (gradient evaluations) per start.
     max_evaluations

@@ -191,7 +191,8 @@ class SamplingResult(_ResultMixin):
         :func:`~flexrbo_ros.reliability.design_reliability`, when the FORM run that
         placed its centre did not converge. Any estimate whose
         ``coefficient_of_variation`` exceeds ``max_cov`` is not converged (``status``
-        5): too few samples for the probability, e.g. no failure in 15,000 samples.
+        5): too few samples for the probability, e.g. no failure in 15,000 samples; so is
+        importance sampling with fewer than 30 samples in the estimated domain.
     method
         ``"mcs"`` (plain random), ``"lhs"`` or ``"is"``.
     seed

@@ -26,6 +26,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.stats import norm
 
+from flexrbo_ros.reliability.checks import count, limit_state_values
 from flexrbo_ros.reliability.result import SamplingResult
 
 __all__ = [
@@ -43,6 +44,10 @@ DEFAULT_BATCH_ROWS = 1 << 18
 #: default largest coefficient of variation of a converged estimate (OpenTURNS' default
 #: MaximumCoefficientOfVariation of its simulation algorithms is the same 0.1)
 DEFAULT_MAX_COV = 0.1
+#: importance sampling: fewest samples in the estimated domain whose sample variance is
+#: trusted (with 2 or 3 hits, equal weights gave a CoV of 7e-6 and an interval that
+#: missed the truth: over 300 seeds, 94 % of such "converged" estimates missed)
+IS_MIN_HITS = 30
 
 GBatch = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -78,7 +83,11 @@ def _seeds(seed, K: int) -> tuple[list, bool]:
     """Per-problem seeds and whether they are shared (common random numbers)."""
     if _is_single_seed(seed):
         return [seed] * K, True
-    seeds = list(seed)
+    try:
+        seeds = list(seed)
+    except TypeError:
+        raise ValueError(f"seed must be an int, a numpy SeedSequence or Generator, or a sequence of K={K} of "
+                         f"them, got {seed!r}") from None
     if len(seeds) != K:
         raise ValueError(f"seed must be one value or a sequence of K={K} seeds, got {len(seeds)}")
     return seeds, False
@@ -104,17 +113,20 @@ def _sampling_result(*, pf: float, se: float, ci: tuple[float, float], ci_method
                      design_point, n: int, failures: int, calls: int, nonfinite: int,
                      method: str, seed, message: str, cov: float, max_cov: float,
                      ps: float | None = None, ps_ci: tuple[float, float] | None = None,
-                     informative: bool = True) -> SamplingResult:
+                     informative: bool = True, few: str = "") -> SamplingResult:
     """``ps``/``ps_ci``: the safe probability and its interval when they were estimated
     directly (importance sampling of the safe domain): then ``reliability`` and ``beta``
     come from them, not from ``1 - pf`` (which loses a small ``ps`` to rounding).
     ``informative`` False (no sample in the estimated domain): not converged (status 4);
     ``cov`` (the coefficient of variation of the estimate) above ``max_cov``: not
-    converged (status 5)."""
+    converged (status 5), as with ``few`` (the reason the variance estimate rests on too
+    few samples)."""
     pf = min(max(pf, 0.0), 1.0)
-    accurate = cov <= max_cov
+    accurate = cov <= max_cov and not few
     ok = nonfinite == 0 and informative and accurate
-    if informative and not accurate:
+    if informative and few:
+        message += f", {few}: not converged (more samples)"
+    elif informative and not accurate:
         message += (f", above max_cov {max_cov:g}: not converged "
                     f"(more samples{', or importance sampling' if method != 'is' else ''})")
     if nonfinite:
@@ -197,9 +209,7 @@ def _evaluate_stacked(g_batch: GBatch, K: int, samples: int, draw: Callable[[int
                 points[k], values[k] = u, np.empty(samples)
         u = np.concatenate([points[k][i0:i1] for k, i0, i1 in pieces], axis=0)
         k_index = np.concatenate([np.full(i1 - i0, k, dtype=int) for k, i0, i1 in pieces])
-        vals = np.asarray(g_batch(u, k_index), dtype=float).reshape(-1)
-        if vals.shape != (len(u),):
-            raise ValueError(f"limit state returned {vals.size} values for {len(u)} points")
+        vals = limit_state_values(g_batch(u, k_index), len(u))
         off = 0
         for k, i0, i1 in pieces:
             values[k][i0:i1] = vals[off:off + i1 - i0]
@@ -211,14 +221,7 @@ def _evaluate_stacked(g_batch: GBatch, K: int, samples: int, draw: Callable[[int
 
 
 def _check_dims(K: int, dim: int, samples: int, min_samples: int = 1) -> tuple[int, int, int]:
-    K, dim, samples = int(K), int(dim), int(samples)
-    if K < 0:
-        raise ValueError(f"the number of problems K must be >= 0, got {K}")
-    if dim < 1:
-        raise ValueError(f"dim must be >= 1, got {dim}")
-    if samples < min_samples:
-        raise ValueError(f"samples must be >= {min_samples}, got {samples}")
-    return K, dim, samples
+    return count("the number of problems K", K, 0), count("dim", dim, 1), count("samples", samples, min_samples)
 
 
 # --------------------------------------------------------------------------- Monte Carlo
@@ -368,6 +371,8 @@ def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, sample
             pf=pf, se=se, ci=ci, ci_method="normal", design_point=_most_probable(v, failed),
             n=samples, failures=failures, calls=calls, nonfinite=int(np.count_nonzero(bad)),
             method="is", seed=seeds[k], ps=ps, ps_ci=ps_ci, informative=hits > 0,
+            few="" if hits >= IS_MIN_HITS else (f"only {hits} sample(s) in the {targets[k]} domain (fewer than "
+                                                f"{IS_MIN_HITS}), too few to trust their variance"),
             message=f"is: {failures} failures in {samples} samples, {what}", cov=cov, max_cov=max_cov,
         )
 
@@ -392,7 +397,9 @@ def importance_sampling(g: Callable[[np.ndarray], np.ndarray], dim: int, center,
     where the failure indicator weighted around the design point has a huge variance.
 
     ``coefficient_of_variation`` is ``std_error`` over the estimated probability; above
-    ``max_cov`` (default 0.1) the result is not converged (``status`` 5).
+    ``max_cov`` (default 0.1), or with fewer than ``IS_MIN_HITS`` (30) samples in the
+    estimated domain (whose sample variance is then no guide), the result is not
+    converged (``status`` 5).
     """
     c = np.asarray(center, dtype=float).reshape(-1)
     if c.shape != (int(dim),):

@@ -83,6 +83,21 @@ def test_linear_exact_beta_and_design_point(method, fd_scheme, b0):
     assert r.iterations == 2
 
 
+@pytest.mark.parametrize("scale", [1e-300, 1e-160, 1e155, 1e300])
+@pytest.mark.parametrize("g_scale", [None, "given"])
+def test_the_units_of_g_do_not_matter(scale, g_scale):
+    """beta is a property of the set g < 0, not of g's units: the linear limit state
+    scaled by 1e-300 ... 1e300 has the same exact beta (|grad g|^2 had under- or
+    overflowed: 'zero gradient' or a failed line search)."""
+    a = np.array([1.0, -2.0, 0.5, 3.0])
+    g = linear(3.0, a)
+    r = form(lambda u: scale * g(u), 4, **({} if g_scale is None else {"g_scale": 3.0 * scale}))
+    assert r.converged and r.status == 0, r.message
+    assert r.beta == pytest.approx(3.0 / np.linalg.norm(a), abs=1e-9)
+    assert r.g0 == 3.0 * scale and abs(r.limit_state_value) <= 1e-4 * 3.0 * scale
+    assert all(math.isfinite(gv) for _, gv in r.history)
+
+
 def test_mean_point_on_limit_state_gives_beta_zero():
     r = form(linear(0.0, [1.0, 1.0]), 2)
     assert r.converged and r.beta == 0.0 and r.reliability == 0.5

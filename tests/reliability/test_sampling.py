@@ -17,6 +17,7 @@ import pytest
 from scipy.stats import binom, norm
 
 from flexrbo_ros.reliability import (
+    form,
     importance_sampling,
     importance_sampling_batch,
     monte_carlo,
@@ -253,6 +254,27 @@ def test_importance_sampling_with_few_samples_is_not_converged():
     assert many.coefficient_of_variation < 0.05 and many.converged and many.status == 0
 
 
+
+def test_importance_sampling_with_few_hits_is_not_converged_whatever_its_variance():
+    """Two or three hits can carry almost equal weights, so their sample variance (and
+    the CoV) is near zero although the estimate is far off: fewer than 30 samples in the
+    estimated domain is never converged. Over 200 seeds of 2, 3 and 20 samples at the
+    exact design point of P_f = 0.023, every estimate is not converged, while the
+    intervals of those with a small CoV miss the exact value far more often than 5 %."""
+    beta = 2.0
+    center = beta * A / 3.0
+    exact = norm.sf(beta)
+    for n in (2, 3, 20):
+        res = importance_sampling_batch(linear_batch(np.full(200, beta)), 200, 3, np.tile(center, (200, 1)), n,
+                                        seed=list(range(200)))
+        assert not any(r.converged for r in res) and all(r.status in (4, 5) for r in res)
+        small = [r for r in res if r.failures and r.coefficient_of_variation <= 0.1]
+        if n == 2:
+            assert small and np.mean([not (r.ci95[0] <= exact <= r.ci95[1]) for r in small]) > 0.5
+    ok = importance_sampling(linear(beta), 3, center, 2000, seed=0)
+    assert ok.failures >= 30 and ok.converged
+
+
 def test_importance_sampling_batch_equals_separate_calls():
     betas = [1.0, 3.0, 2.0]
     centers = np.array([b * A / 3.0 for b in betas])
@@ -279,6 +301,21 @@ def test_bad_input_raises_one_clear_error():
         monte_carlo_batch(linear_batch([1.0, 2.0]), 2, 3, 10, seed=[1, 2, 3])
     with pytest.raises(ValueError, match="values"):
         monte_carlo(lambda u: np.zeros(len(u) + 1), 3, 10)
+    # counts are integers, not truncated floats or bools; seeds and values are checked
+    for kw, reason in [(dict(dim=3.9), "dim must be an integer"), (dict(dim=True), "dim must be an integer"),
+                       (dict(samples=100.7), "samples must be an integer"), (dict(seed=1.5), "seed must be an int")]:
+        args = {"dim": 3, "samples": 10} | kw
+        with pytest.raises(ValueError, match=reason):
+            monte_carlo(g, args.pop("dim"), args.pop("samples"), **args)
+    for values in (lambda u: u[:, 0] > 0, lambda u: u[:, 0] + 1j):
+        with pytest.raises(ValueError, match="must return real numbers"):
+            monte_carlo(values, 3, 10)
+    with pytest.raises(ValueError, match="dim must be an integer"):
+        form(g, 2.5)
+    with pytest.raises(ValueError, match="must return real numbers"):
+        form(lambda u: u[:, 0] < 1, 3)
+    with pytest.raises(ValueError, match="seed must be an int"):
+        form(g, 3, seed=1.5, multistart=1)
     for bad in (0.0, -1.0, float("nan"), "0.1", True):
         with pytest.raises(ValueError, match="max_cov"):
             monte_carlo(g, 3, 10, max_cov=bad)
