@@ -195,8 +195,12 @@ def _design_msg(x):
     return Design(hub_inertia=float(x[0]), thickness=float(x[1]), width=float(x[2]))
 
 
-def _refused(message: str) -> int:
+def _refused(message: str, as_json: bool = False) -> int:
+    """A refusal: the node's message on stderr and, with --json, ``{"success": false,
+    "message": ...}`` on stdout (a script parsing the JSON gets an answer)."""
     print(f"flexrbo: refused: {message}", file=sys.stderr)
+    if as_json:
+        print_json({"success": False, "message": message})
     return REFUSED
 
 
@@ -213,7 +217,7 @@ def _reliability(args, s) -> int:
                                       seed=args.seed, fidelity=args.fidelity, uncertainty=args.uncertainty)
     res = _call(s, EvaluateReliability, f"{server}/evaluate_reliability", req, args.timeout)
     if not res.success:
-        return _refused(res.message)
+        return _refused(res.message, args.json)
     rec = cv.reliability_record(to_dict(res), args.design)
     if args.json:
         print_json(rec)
@@ -239,7 +243,7 @@ def _designs(args, s) -> int:
                                   sigma_seed=args.sigma_seed, quantities=list(args.quantities))
     res = _call(s, EvaluateDesigns, f"{server}/evaluate_designs", req, args.timeout)
     if not res.success:
-        return _refused(res.message)
+        return _refused(res.message, args.json)
     recs = [cv.objectives_record(to_dict(o), with_reliability=args.reliability) for o in res.objectives]
     if args.json:
         print_json(recs)
@@ -383,9 +387,9 @@ def _optimise(args, s) -> int:
         finally:
             bar.close()
         if result is None:
-            return _refused("the optimiser rejected the goal")
+            return _refused("the optimiser rejected the goal", args.json)
         if not result.success:
-            return _refused(result.message)
+            return _refused(result.message, args.json)
         results.append(json.loads(result.result_json))
         if not args.json:
             print(result.message)

@@ -38,6 +38,12 @@ def test_up_starts_the_suite_and_sigint_stops_it(ros_env, nodes):
     call = nodes.run(cli_argv("call", "designs", "--design", "2e-5", "0.002", "0.028", "--server", "reliability_2"),
                      env=ros_env, name="call")
     assert call.wait(timeout=60) == 0, call.output
+    # refused by the node: with --json, the refusal as JSON on stdout too (status 1)
+    bad = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0", "0.028", "--json"), env=ros_env,
+                    name="bad")
+    assert bad.wait(timeout=60) == 1, bad.output
+    got = json.loads(bad.output[bad.output.index("{"):])
+    assert got["success"] is False and "thickness" in got["message"] and "refused" in bad.output
     # refused before sending: a count the message field would wrap (uint32), one line, status 2
     big = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--method", "mcs",
                              "--samples", str(2**32 + 100)), env=ros_env, name="big")
