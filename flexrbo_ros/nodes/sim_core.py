@@ -20,7 +20,11 @@ seconds of simulation time; after the timeout the command falls back to zero. Co
 are clipped to ``max_torque_command``; should the state still diverge (non-finite; a
 command of 10 N m held for about a second spins the hub fast enough), the simulator
 starts a new run from rest at the hub angle reached, drops the command and says so in
-:attr:`SimulatorCore.events`.
+:attr:`SimulatorCore.events`. A design that diverges by itself (no command) in
+:data:`MAX_DIVERGED_RUNS` runs in a row cannot be simulated at this step: the simulator
+then holds the link at rest (:attr:`SimulatorCore.halted`, said once in the events)
+until the settings change, :meth:`SimulatorCore.reset` or
+:meth:`SimulatorCore.start_manoeuvre`.
 
 With ``random_parameters`` each run draws the uncertain inputs ``u`` (D9/D10) from
 ``numpy.random.default_rng([seed, run])``: reproducible per run, independent across runs.
@@ -99,6 +103,10 @@ def link_points(q: np.ndarray, length: float, n_elements: int, hub_angle: float,
     return np.column_stack([x * c - w * s, x * s + w * c])
 
 
+#: runs in a row that diverge without a torque command before the simulator holds at rest
+MAX_DIVERGED_RUNS = 3
+
+
 @dataclass(frozen=True)
 class RunInfo:
     """What a run is: its index, the inputs drawn and their physical values."""
@@ -110,6 +118,7 @@ class RunInfo:
     steps: int
     dt: float  #: [s]
     duration: float  #: [s] T + t_r
+    design: Design | None = None  #: the design of this run
 
     def describe(self) -> str:
         if self.u is None:
@@ -181,6 +190,8 @@ class SimulatorCore:
         self._first_pending = True
         self._emitted_at: float | None = None  # sim_time of the last sample given out
         self.events: list[str] = []  #: what the node should log (divergence restarts), drained by it
+        self.halted = False  #: holding at rest after MAX_DIVERGED_RUNS divergent runs in a row
+        self._diverged = 0  # runs in a row that diverged without a torque command
         self._kept: tuple[tuple, np.ndarray, np.ndarray] | None = None  # (key, q (n+1, 1, d), v)
         self._replay: tuple[np.ndarray, np.ndarray] | None = None
         self._record: tuple[list, list] | None = None
@@ -188,16 +199,28 @@ class SimulatorCore:
 
     # -- configuration --------------------------------------------------------------
     def update(self, **changes) -> None:
-        """Change settings; they apply from the next run (validated first)."""
+        """Change settings; they apply from the next run (validated first), at once when
+        the link is held at rest after repeated divergence."""
         new = replace(self.settings, **changes)
         new.validate()
         self.settings = new
+        held = self.halted
+        self._resume()
+        if held:
+            self.start_run()
+
+    def _resume(self) -> None:
+        """Leave the hold at rest (new settings, a reset or a new manoeuvre)."""
+        self.halted = False
+        self._diverged = 0
 
     # -- runs -------------------------------------------------------------------------
-    def start_run(self) -> RunInfo:
-        """Start a new run from rest at the current hub angle."""
+    def start_run(self, angle: float | None = None) -> RunInfo:
+        """Start a new run from rest at the current hub angle (or at ``angle`` [rad])."""
         s = self.settings
-        if self.run is not None:  # continue from the hub angle reached (continuous: never wrapped)
+        if angle is not None:
+            self._offset = float(angle)
+        elif self.run is not None:  # continue from the hub angle reached (continuous: never wrapped)
             self._offset = self.hub_angle
         model = UncertaintyModel(s.params, s.uncertainty)
         u = run_draw(s.seed, self.run_count, model.dim) if s.random_parameters else None
@@ -228,7 +251,7 @@ class SimulatorCore:
             # a sample of the old state was given at this instant: the new run's first
             # sample (at rest) comes one step later, so stamps never repeat
             self.sim_time = self._emitted_at + dt
-        self.run = RunInfo(self.run_count, u, names, physical, n, dt, float(t[-1]))
+        self.run = RunInfo(self.run_count, u, names, physical, n, dt, float(t[-1]), s.design)
         self.run_count += 1
         self._first_pending = True
         return self.run
@@ -239,6 +262,12 @@ class SimulatorCore:
         self._offset = 0.0
         self.run_count = 0
         self._command = None
+        self._resume()
+        return self.start_run()
+
+    def start_manoeuvre(self) -> RunInfo:
+        """A new run now (from rest at the current hub angle), also out of a hold at rest."""
+        self._resume()
         return self.start_run()
 
     # -- torque command ---------------------------------------------------------------
@@ -295,6 +324,12 @@ class SimulatorCore:
         """One integration step (and the start of the next run when this one ends)."""
         run = self.run
         k = self.step_index
+        if self.halted:  # at rest, no torque: nothing to integrate
+            self._command = None
+            self._last_tau = 0.0
+            self.step_index = k + 1
+            self.sim_time += run.dt
+            return
         tau = float(self._tau_mid[k]) if k < run.steps else 0.0
         cmd = self.command_torque()
         if cmd is not None:
@@ -307,15 +342,28 @@ class SimulatorCore:
             with np.errstate(all="ignore"):  # a diverging state is caught below, not warned about
                 self.q, self.v = self.integrator.step(self.q, self.v, np.array([tau]))
             if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v))):
-                # a new run from rest where the hub was (the angle stays continuous); the
-                # command that drove it there is dropped
+                # a new run from rest at the orientation the hub had reached (the angle
+                # wrapped to (-pi, pi]: the same pose, and an angle the diverging steps had
+                # driven to 1e198 rad would spoil every later run); the command that drove
+                # it there is dropped
                 self.q = q_before
+                angle = math.remainder(self.hub_angle, 2.0 * math.pi) if math.isfinite(self.hub_angle) else 0.0
                 self.events.append(f"the state diverged at {self.time_from_start:.4f} s of run {run.index} "
                                    f"(hub torque {tau:.4g} N m): a new run from rest at hub angle "
-                                   f"{self.hub_angle:.6g} rad; the torque command is dropped")
+                                   f"{angle:.6g} rad; the torque command is dropped")
                 self._command = None
-                self.start_run()
+                self._diverged = self._diverged + 1 if cmd is None else 0
+                if self._diverged >= MAX_DIVERGED_RUNS:
+                    self.halted = True
+                    self.events.append(
+                        f"the state diverged in {self._diverged} runs in a row without a torque command: "
+                        f"design {self.settings.design.to_array().tolist()} cannot be simulated stably at "
+                        f"dt = {run.dt:g} s; holding the link at rest (change design.* or dt, or call "
+                        f"~/start_manoeuvre or ~/reset)")
+                self.start_run(angle)
                 return
+            if k + 1 == run.steps:  # a whole run without divergence
+                self._diverged = 0
             if self._record is not None and k < run.steps:
                 self._record[0].append(self.q)
                 self._record[1].append(self.v)

@@ -151,12 +151,15 @@ class SimulatorNode(Node):
         except ParameterError as exc:
             self.get_logger().warning(f"torque_command ignored: {exc}", throttle_duration_sec=2.0)
             return
-        if applied != msg.data:
+        if self.core.halted:
+            self.get_logger().warning("torque_command ignored: holding the link at rest after repeated divergence "
+                                      "(change design.* or dt, or call ~/start_manoeuvre)", throttle_duration_sec=2.0)
+        elif applied != msg.data:
             self.get_logger().warning(f"torque_command {msg.data:g} N m clipped to {applied:g} N m "
                                       "(parameter max_torque_command)", throttle_duration_sec=2.0)
 
     def _on_start(self, request, response):
-        info = self.core.start_run()
+        info = self.core.start_manoeuvre()
         response.success = True
         response.message = f"started {info.describe()}"
         return response
@@ -237,7 +240,7 @@ class SimulatorNode(Node):
         m.type = Marker.LINE_STRIP
         m.action = Marker.ADD
         m.pose.orientation.w = 1.0
-        m.scale.x = max(0.005, 2.0 * link.width)
+        m.scale.x = max(0.005, 2.0 * self.core.run.design.width)  # the line twice as wide as the link [m]
         m.color.r, m.color.g, m.color.b, m.color.a = 0.2, 0.5, 0.9, 1.0
         m.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in pts]
         self.pub_marker.publish(m)

@@ -13,7 +13,8 @@ from flexrbo_ros.model.dynamics import build_system
 from flexrbo_ros.model.nonlinear_response import integrate
 from flexrbo_ros.model.parameters import Design, ManipulatorParameters
 from flexrbo_ros.nodes import conversions as cv
-from flexrbo_ros.nodes.sim_core import SimulatorCore, SimulatorSettings, link_points, run_draw, run_grid
+from flexrbo_ros.nodes.sim_core import (MAX_DIVERGED_RUNS, SimulatorCore, SimulatorSettings, link_points, run_draw,
+                                        run_grid)
 from flexrbo_ros.nodes.optimiser_node import OptimiserNode
 from flexrbo_ros.nodes.work_split import Gather, balanced_chunks
 
@@ -147,6 +148,30 @@ def test_a_huge_torque_command_is_clipped_and_a_divergence_restarts_where_the_hu
     assert abs(out[k].hub_angle - out[k - 1].hub_angle) < 1.0  # no jump back to 0 rad
     with pytest.raises(ValueError):
         core.update(max_torque_command=0.0)
+
+
+def test_a_design_that_diverges_by_itself_is_held_at_rest_not_restarted_for_ever():
+    """h = 10 um (inside the parameter's range) diverges within 2 ms of every run: after
+    MAX_DIVERGED_RUNS runs in a row the link is held at rest, said once, instead of a
+    warning per restart for ever (52 a second were logged); new settings resume."""
+    core = SimulatorCore(SimulatorSettings(params=SHORT, dt=1e-3, design=Design(2e-5, 1e-5, 0.028)))
+    out = core.advance(3.0)
+    assert core.halted and len(core.events) == MAX_DIVERGED_RUNS + 1
+    assert "holding the link at rest" in core.events[-1]
+    core.events.clear()
+    core.command(1.0)  # ignored while held
+    out = core.advance(1.0)
+    assert not core.events and out and all(x.tip_deflection == 0.0 and x.hub_rate == 0.0 for x in out)
+    assert np.all(np.diff([x.sim_time for x in out]) > 0)
+    core.update(design=Design(2e-5, 0.002, 0.028))
+    assert not core.halted
+    out = core.advance(1.0)
+    assert not core.events and max(abs(x.tip_deflection) for x in out) > 1e-4  # vibrating again
+    core.update(design=Design(2e-5, 1e-5, 0.028))
+    core.advance(3.0)
+    assert core.halted
+    core.start_manoeuvre()
+    assert not core.halted
 
 
 def test_reset_returns_to_rest_at_zero():

@@ -43,6 +43,7 @@ def _check_run(run, u=None):
 def test_echoed_tip_deflection_equals_in_process_simulation(ros_env, nodes):
     from sensor_msgs.msg import JointState
     from std_srvs.srv import Trigger
+    from visualization_msgs.msg import Marker
 
     from flexrbo_interfaces.msg import TipState
 
@@ -71,6 +72,8 @@ def test_echoed_tip_deflection_equals_in_process_simulation(ros_env, nodes):
 
         c.node.create_subscription(TipState, "/flexrbo/tip_state", on_tip_stamp, 200)
         c.node.create_subscription(JointState, "/flexrbo/joint_states", joints.append, 200)
+        markers = []
+        c.node.create_subscription(Marker, "/flexrbo/link_marker", markers.append, 10)
         results = c.set_parameters("/flexrbo/simulator", random_parameters=True, seed=3)
         assert all(r.successful for r in results)
         refused = c.set_parameters("/flexrbo/simulator", real_time_factor=-1.0)
@@ -81,6 +84,8 @@ def test_echoed_tip_deflection_equals_in_process_simulation(ros_env, nodes):
         for k, run in enumerate(_after_reset(got)[:2]):
             _check_run(run, run_draw(3, k, 3))
         assert joints and list(joints[-1].name) == ["hub_joint"] and len(joints[-1].effort) == 1
+        # the marker is drawn twice as wide as the design's link (b = 0.028 m), in the base frame
+        assert markers and markers[-1].scale.x == 2 * DESIGN[0, 2] and markers[-1].header.frame_id == "base_link"
         # stamps are ROS time, strictly increasing, at real-time factor 2 as at 1 (not
         # start time + simulated time, which runs ahead of the clock at 2x)
         st = np.array(stamps)
