@@ -387,7 +387,8 @@ def _optimise(args, s) -> int:
         finally:
             bar.close()
         if result is None:
-            return _refused("the optimiser rejected the goal", args.json)
+            return _refused("the optimiser rejected the goal: it is busy with another one (one goal at a time)",
+                            args.json)
         if not result.success:
             return _refused(result.message, args.json)
         results.append(json.loads(result.result_json))

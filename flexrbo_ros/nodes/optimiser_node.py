@@ -384,7 +384,14 @@ class OptimiserNode(Node):
 
     # -- goals ---------------------------------------------------------------------------
     def _on_goal(self, goal_request) -> GoalResponse:
-        return GoalResponse.ACCEPT  # validated in _execute, so that a refusal carries its reason
+        """One goal at a time: rejected while one runs (the ROS convention: the client is
+        told at once). Anything else is validated in _execute, so that a refusal carries
+        its reason (a rejection cannot)."""
+        if self._busy.locked():
+            self.get_logger().warning(f"goal ({goal_request.problem!r}) rejected: busy with another optimisation "
+                                      f"(one goal at a time)")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
 
     def prepare_shutdown(self, wait_s: float = 5.0) -> None:
         """Stop a goal in flight (its batch raises Cancelled; the checkpoint keeps the

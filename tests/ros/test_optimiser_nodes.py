@@ -47,7 +47,7 @@ def _goal(**kw):
 class _Run:
     """An action goal sent from the test process, with its feedback."""
 
-    def __init__(self, c: RosClient, goal):
+    def __init__(self, c: RosClient, goal, accepted: bool = True):
         from rclpy.action import ActionClient
 
         from flexrbo_interfaces.action import Optimise
@@ -59,8 +59,8 @@ class _Run:
         fut = self.client.send_goal_async(goal, feedback_callback=lambda m: self.feedback.append(m.feedback))
         assert c.spin_until(fut.done, 30)
         self.handle = fut.result()
-        assert self.handle.accepted
-        self.result_future = self.handle.get_result_async()
+        assert self.handle.accepted == accepted
+        self.result_future = self.handle.get_result_async() if accepted else None
 
     def wait_generation(self, g: int, timeout: float = 120) -> None:
         assert self.c.spin_until(lambda: any(f.generation >= g for f in self.feedback) or self.result_future.done(),
@@ -129,6 +129,10 @@ def test_cancel_and_a_refused_goal(ros_env, nodes, tmp_path):
     with RosClient(ros_env) as c:
         run = _Run(c, _goal(problem="II-d", population=10, generations=200, output_dir=str(tmp_path / "cancel")))
         run.wait_generation(2)
+        # one goal at a time: a second one is rejected at once (ros2 action send_goal
+        # prints "Goal was rejected"), not accepted and then aborted
+        _Run(c, _goal(problem="I-b", population=8, generations=2, output_dir=str(tmp_path / "second")),
+             accepted=False)
         fut = run.handle.cancel_goal_async()
         assert c.spin_until(fut.done, 30) and fut.result().goals_canceling
         status, result = run.result(timeout=60)
