@@ -59,6 +59,7 @@
     straggler_slack: 3.0    # a call slower than slack x the median time per design ...
     straggler_min_wait: 2.0 # ... plus this [s] gets a backup call on an idle server
     service_type: flexrbo_interfaces/srv/EvaluateDesigns  # the reliability servers are found by this type
+    server_namespace: ""    # ... in this namespace (empty: the optimiser's own; "/": the whole graph)
     # headless: set problem to run it once, write the results and exit
     problem: ""
     min_reliability: 0.0

@@ -6,11 +6,14 @@ reliability servers it discovers.
   same algorithm, seeds, checkpoints and result JSON as ``flexrbo optimise``); feedback
   after every generation; cancel stops after the current generation (checkpointed).
   Goals are accepted and then validated: a refused goal ends at once, aborted, with
-  ``success: false`` and the reason in ``message``. One goal runs at a time.
+  ``success: false`` and the reason in ``message``. One goal runs at a time: a goal sent
+  meanwhile is rejected.
 - The driver's evaluator is :class:`RemoteEvaluator`: each generation's population is
   cut into chunks and sent to every server of type ``flexrbo_interfaces/srv/EvaluateDesigns``
-  in the graph (found by type, not by name: ``reliability_1``, ``reliability_2``, ...
-  on this machine or others in the domain), the answers are gathered in design order.
+  in its namespace (found by type, not by name: ``reliability_1``, ``reliability_2``,
+  ... on this machine or others in the domain; parameter ``server_namespace``: empty,
+  the default, for the optimiser's own namespace, ``/`` for the whole graph), the
+  answers are gathered in design order.
   A call that fails, times out or whose server vanishes is sent again to another server;
   a straggler gets a backup call on an idle server (see :mod:`.work_split`). The number
   of chunks is fixed for a run (``chunks``, default: the servers found when it starts).
@@ -356,8 +359,15 @@ class OptimiserNode(Node):
         declare(self, "model_overrides", [], "model parameter overrides group.name=value (as --set)",
                 read_only=True)
         self.params = model_parameters(model_file, string_array(self, "model_overrides"))
+        ns = declare(self, "server_namespace", "", "namespace of the reliability servers used (empty: this node's "
+                     "own; '/': every server of the graph)", read_only=True)
+        ns = (ns or self.get_namespace()).rstrip("/") + "/"
+        if not ns.startswith("/"):
+            raise ValueError(f"server_namespace must be absolute (start with '/'), got {ns.rstrip('/')!r}")
+        self.server_prefix = ns
 
-        self.pool = ServerPool(self, self._pool_settings(), self.service_type)
+        self.pool = ServerPool(self, self._pool_settings(), self.service_type,
+                               include=lambda name: name.startswith(ns))
         self._busy = threading.Lock()
         self._action = ActionServer(self, Optimise, "~/optimise", execute_callback=self._execute,
                                     goal_callback=self._on_goal, cancel_callback=self._on_cancel,
@@ -366,7 +376,7 @@ class OptimiserNode(Node):
         self._known: list[str] = []
         self.create_timer(1.0, self._watch_servers, callback_group=ReentrantCallbackGroup())
         self.get_logger().info(f"action server {self.get_fully_qualified_name()}/optimise ready; evaluating on "
-                               f"{self.service_type} servers")
+                               f"{self.service_type} servers under {ns}")
 
     def _watch_servers(self) -> None:
         """Log the reliability servers as they come and go (and match their clients early)."""

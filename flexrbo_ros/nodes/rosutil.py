@@ -194,6 +194,26 @@ def spin_until_stopped(executor) -> None:
         executor.spin_once(timeout_sec=SPIN_PERIOD)
 
 
+def warn_if_name_taken(node: Node, every_s: float = 5.0) -> None:
+    """Every ``every_s`` seconds (a graph query: cheap), warn when the number of nodes of
+    the graph with this node's fully qualified name has risen above one. ROS does not
+    refuse a second node of one name, and both then answer every request sent to the
+    shared service names."""
+    warned = [1]
+
+    def check() -> None:
+        me = (node.get_name(), node.get_namespace())
+        n = sum(1 for entry in node.get_node_names_and_namespaces() if entry == me)
+        if n > warned[0]:
+            node.get_logger().warning(
+                f"{n} nodes are named {node.get_fully_qualified_name()} on this ROS domain: each request to its "
+                f"services is answered by all of them; start each with its own name (--ros-args -r "
+                f"__node:=<name>)")
+        warned[0] = max(1, n)  # a later rise is warned about again
+
+    node.create_timer(every_s, check)
+
+
 def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence[str] | None = None,
               after: Callable[[Node, Any], int] | None = None) -> int:
     """``main`` of a node: init with the ROS arguments, spin, stop cleanly.
@@ -213,6 +233,7 @@ def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence
     executor = SingleThreadedExecutor() if threads <= 0 else MultiThreadedExecutor(num_threads=threads)
     try:
         node = make_node()
+        warn_if_name_taken(node)
         executor.add_node(node)
         if after is not None:
             code = after(node, executor)

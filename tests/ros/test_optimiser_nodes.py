@@ -10,7 +10,7 @@ import os
 import re
 import signal
 
-from _nodeutil import RosClient, cli_argv, nodes  # noqa: F401  (nodes is a fixture)
+from _nodeutil import RosClient, cli_argv, node_argv, nodes  # noqa: F401  (nodes is a fixture)
 
 from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
 from flexrbo_ros.optimisation.evaluation import EvaluationSettings, InProcessEvaluator
@@ -90,6 +90,17 @@ def test_action_run_equals_the_in_process_run(ros_env, nodes, tmp_path):
                              "output_dir": str(tmp_path / "headless"), "no_plots": True})
     assert headless.wait(timeout=180) == 0, headless.output
     same_run(json.loads((tmp_path / "headless" / "result.json").read_text()), ref)
+
+    # an optimiser in another namespace does not use /flexrbo's server (a remapped
+    # namespace isolates a suite), unless told to look at the whole graph
+    for ns, code in ((None, 1), ("/", 0)):
+        params = {"problem": "II-d", "population": 10, "generations": 3, "output_dir": str(tmp_path / f"ns{code}"),
+                  "no_plots": True, "discovery_timeout": 3.0} | ({"server_namespace": ns} if ns else {})
+        argv = node_argv("optimiser_node", "elsewhere", params)
+        other = nodes.run(argv + ["-r", "__ns:=/team_b"], env=ros_env, name=f"elsewhere{code}")
+        assert other.wait(timeout=180) == code, other.output
+        if code:
+            assert "no flexrbo_interfaces/srv/EvaluateDesigns server found" in other.output, other.output
 
 
 def test_two_workers_share_generations_and_losing_one_loses_nothing(ros_env, nodes):

@@ -140,3 +140,11 @@ def test_bad_request_flood_leaves_the_node_serving(ros_env, nodes):
         assert c.set_parameters("/flexrbo/reliability_1", samples=1000)[0].successful
     assert proc.proc.poll() is None, proc.output
     assert "Traceback" not in proc.output
+
+
+def test_two_nodes_of_one_name_are_warned_about(ros_env, nodes):
+    """ROS lets two nodes share a name, and both then answer every request: each says so."""
+    a = nodes("reliability_node", env=ros_env, name="reliability_1")
+    b = nodes("reliability_node", env=ros_env, name="reliability_1")
+    for p in (a, b):
+        p.wait_for_line(r"2 nodes are named /flexrbo/reliability_1 on this ROS domain", timeout=30)
