@@ -15,11 +15,14 @@ Concurrency: the service callbacks are coroutines in a reentrant callback group;
 validates its request at once (a bad request is answered ``success: false`` with the
 reason, never raised) and hands the computation to a pool of ``max_concurrent``
 threads, awaiting the result. So a long MCS request does not hold up the answer to a
-quick FORM request or to a refusal. The pool signals completion through a guard
+quick FORM request or to a refusal, as long as fewer than ``max_concurrent`` long ones
+are running: beyond that, requests queue (and ``elapsed_s`` counts the computation
+only, not the wait). A ROS 2 service call cannot be cancelled, so a computation runs to
+its end even when its client has gone. The pool signals completion through a guard
 condition, which wakes the executor to resume the awaiting coroutine.
 
-Parameters (declared with descriptors; the request fields that are empty or 0 take
-these): ``method``, ``samples``, ``seed``, ``fidelity``, ``uncertainty``,
+Parameters (declared with descriptors; the request fields that are empty or 0, or -1
+for the seeds, take these): ``method``, ``samples``, ``seed``, ``fidelity``, ``uncertainty``,
 ``sigma_samples``, ``sigma_seed``; read-only: the limits ``max_samples``, ``max_designs``,
 ``max_total_samples`` (so no client can lift them), ``max_concurrent``, ``model_threads`` (threads of a
 large model call, default 1: workers usually share the machine's cores), ``model_file``
