@@ -20,7 +20,9 @@ one after the other, each into ``DIR/R<value>/``, plus the combined plot
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+import time
 
 from flexrbo_ros.cli.common import CLIError, add_fidelity_argument, add_model_arguments, add_uncertainty_argument, model_parameters, print_json
 from flexrbo_ros.cli.common import MAX_SAMPLES, SEED_MAX, integer
@@ -40,8 +42,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="reliability method (default form, about 27 model runs per design; mcs/lhs/is cost "
                         "--samples runs per design, e.g. 2000 x 4500 designs at paper scale is several minutes)")
     parser.add_argument("--samples", type=integer(2, MAX_SAMPLES), default=None,
-                        help="samples per design of the sampling methods (default: the library's)")
-    parser.add_argument("--reliability-seed", type=int, default=0,
+                        help="samples per design of the sampling methods (default 15000 for mcs and lhs, 2000 for is)")
+    parser.add_argument("--reliability-seed", type=integer(0, SEED_MAX), default=0,
                         help="seed of the reliability samples, common to all designs (default 0)")
     add_uncertainty_argument(parser)
     add_fidelity_argument(parser)
@@ -56,28 +58,48 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 class ProgressBar:
-    """One self-overwriting line on stderr when it is a terminal; silent otherwise."""
+    """Progress on stderr: one self-overwriting line on a terminal; elsewhere (a log
+    file, a pipe) a plain line at the first generation, then at most every
+    ``log_every_s`` seconds, and at the last."""
 
-    def __init__(self, label: str, stream=None, width: int = 24):
+    def __init__(self, label: str, stream=None, width: int = 24, log_every_s: float = 10.0):
         self.stream = stream or sys.stderr
-        self.enabled = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
         self.label = label
         self.width = width
+        self.log_every_s = log_every_s
+        self._logged = -math.inf
+        self._open = False
 
     def __call__(self, rec) -> None:
-        if not self.enabled:
-            return
-        done = int(self.width * rec.generation / max(1, rec.generations))
         best = f" best {rec.best[0]:.5g}" if rec.best else f" nd {rec.n_nondominated:2d} HV {rec.hypervolume:.4f}"
         eta = rec.elapsed_s / max(1, rec.generation) * (rec.generations - rec.generation)
-        self.stream.write(f"\r{self.label} [{'#' * done}{'.' * (self.width - done)}] gen {rec.generation}/"
-                          f"{rec.generations} evals {rec.evaluations}{best} {rec.elapsed_s:.1f}s eta {eta:.0f}s ")
+        text = (f"gen {rec.generation}/{rec.generations} evals {rec.evaluations}{best} {rec.elapsed_s:.1f}s "
+                f"eta {eta:.0f}s")
+        if self.tty:
+            done = int(self.width * rec.generation / max(1, rec.generations))
+            self.stream.write(f"\r{self.label} [{'#' * done}{'.' * (self.width - done)}] {text} ")
+            self._open = True
+        else:
+            now = time.monotonic()
+            if now - self._logged < self.log_every_s and rec.generation < rec.generations:
+                return
+            self._logged = now
+            self.stream.write(f"{self.label} {text}\n")
         self.stream.flush()
 
     def close(self) -> None:
-        if self.enabled:
+        if self._open:
             self.stream.write("\n")
             self.stream.flush()
+            self._open = False
+
+
+def _probability(p: float) -> str:
+    """A probability to 4 digits, near 1 as ``1 - q`` (0.99999987 is not 'reliability=1')."""
+    if 0.9999 < p < 1.0:
+        return f"1 - {1.0 - p:.2g}"
+    return f"{p:.4g}"
 
 
 def _summary(result) -> str:
@@ -89,7 +111,7 @@ def _summary(result) -> str:
     for s in show:
         d = s["design"]
         objs = ", ".join(f"{q}={s[q]:.5g}" for q in spec.objectives)
-        extra = "" if "reliability" in spec.objectives else f", reliability={s['reliability']:.4g}"
+        extra = "" if "reliability" in spec.objectives else f", reliability={_probability(s['reliability'])}"
         lines.append(f"  x_d=[{d[0]:.4e} {d[1]:.5f} {d[2]:.5f}]  {objs}{extra}{'' if s['feasible'] else '  (infeasible)'}")
     return "\n".join(lines)
 
@@ -115,6 +137,8 @@ def run(args: argparse.Namespace) -> int:
     evaluation = EvaluationSettings(method=args.method, samples=args.samples, seed=args.reliability_seed,
                                     uncertainty=args.uncertainty, fidelity=args.fidelity)
     out = Path(args.out) if args.out else None
+    if out is not None and out.exists() and not out.is_dir():
+        raise CLIError(f"--out {out} is a file, not a folder")
     several = len(specs) > 1
     folders = [bound_folder(out, s.min_reliability) for s in specs] if (out is not None and several) else None
     if folders is not None and len(set(folders)) < len(folders):

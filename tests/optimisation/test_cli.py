@@ -120,6 +120,8 @@ def test_optimise_several_bounds_writes_fronts(tmp_path, capsys):
     (["--problem", "I-a", "--generations", "0"], "--generations: must be between 1 and"),
     (["--problem", "I-a", "--population", "3"], "--population: must be between 4 and"),
     (["--problem", "I-a", "--samples", "100"], "not to form"),
+    (["--problem", "I-a", "--reliability-seed", "-1"], "--reliability-seed: must be an integer from 0"),
+    (["--problem", "I-a", "--out", __file__], "is a file, not a folder"),
 ])
 def test_optimise_bad_input_is_one_line(capsys, argv, message):
     rc, out, err = _run(capsys, "optimise", *argv)

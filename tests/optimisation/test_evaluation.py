@@ -57,7 +57,10 @@ def test_bad_settings_are_one_line_errors():
         InProcessEvaluator(problem_spec("I-a"), quantities=("speed",))(X)
 
 
-def test_progress_bar_only_on_a_terminal():
+def test_progress_bar_on_a_terminal_and_log_lines_elsewhere():
+    """A terminal gets one self-overwriting line; a log file or pipe gets plain lines: the
+    first generation, then at most one per log_every_s, and the last (it got nothing, so
+    a long run logged to a file was silent for its whole length)."""
     from flexrbo_ros.cli.optimise import ProgressBar
 
     class Tty(io.StringIO):
@@ -66,10 +69,14 @@ def test_progress_bar_only_on_a_terminal():
 
     seen = []
     optimise("I-b", settings=OptimiserSettings(population=8, generations=3), progress=seen.append)
-    tty, pipe = Tty(), io.StringIO()
+    tty, pipe, every = Tty(), io.StringIO(), io.StringIO()
+    bars = ProgressBar("I-b", tty), ProgressBar("I-b", pipe), ProgressBar("I-b", every, log_every_s=0.0)
     for rec in seen:
-        ProgressBar("I-b", tty)(rec)
-        ProgressBar("I-b", pipe)(rec)
-    assert pipe.getvalue() == ""
+        for bar in bars:
+            bar(rec)
     assert tty.getvalue().count("\r") == 3 and "gen 3/3" in tty.getvalue() and "best" in tty.getvalue()
+    assert "\r" not in pipe.getvalue() and pipe.getvalue().splitlines() == [
+        line for line in pipe.getvalue().splitlines() if line.startswith("I-b gen ")]
+    assert [line.split()[2] for line in pipe.getvalue().splitlines()] == ["1/3", "3/3"]
+    assert [line.split()[2] for line in every.getvalue().splitlines()] == ["1/3", "2/3", "3/3"]
     assert [r.generation for r in seen] == [1, 2, 3] and [r.evaluations for r in seen] == [8, 16, 24]
