@@ -38,15 +38,18 @@ def _pyplot():
 
 def solutions_csv(result: OptimisationResult) -> str:
     """The solutions as CSV: design, every reported quantity, whether the reliability
-    analysis converged (1/0, empty if unknown), every constraint, feasible."""
+    analysis converged (1/0, empty if unknown), every constraint, the constraints the
+    problem imposes (space separated), feasible."""
     buf = io.StringIO()
     cons = sorted({c for s in result.solutions for c in s["constraints"]}, key=["h1", "h2", "reliability"].index)
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["I_m1", "h", "b", *REPORTED, "reliability_converged", *[f"constraint_{c}" for c in cons], "feasible"])
+    w.writerow(["I_m1", "h", "b", *REPORTED, "reliability_converged", *[f"constraint_{c}" for c in cons],
+                "imposed_constraints", "feasible"])
     for s in result.solutions:
         conv = s.get("reliability_converged")
         w.writerow([*(repr(v) for v in s["design"]), *(repr(s[q]) for q in REPORTED), "" if conv is None else int(conv),
-                    *(repr(s["constraints"][c]) for c in cons), int(s["feasible"])])
+                    *(repr(s["constraints"][c]) for c in cons), " ".join(s.get("imposed_constraints", [])),
+                    int(s["feasible"])])
     return buf.getvalue()
 
 

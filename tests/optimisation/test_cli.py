@@ -37,6 +37,7 @@ def test_optimise_json_files_and_resume(tmp_path, capsys):
     assert json.loads((out / "result.json").read_text())["solutions"] == doc["solutions"]
     rows = list(csv.DictReader((out / "solutions.csv").open()))
     assert len(rows) == 1 and float(rows[0]["mass"]) == sol["mass"]
+    assert rows[0]["imposed_constraints"].split() == sol["imposed_constraints"] and rows[0]["feasible"] in ("0", "1")
     assert len(list(csv.DictReader((out / "history.csv").open()))) == 5
     # a finished run resumed gives the same solutions
     rc, stdout, err = _run(capsys, *args, "--resume")
