@@ -12,7 +12,9 @@ and need a FORM analysis for nearly every design).
 2. The same populations split between 2 workers against 1 worker. Target: >= 1.6x.
    Printed beside it: the in-process time of the slower of the two halves, whose ratio
    to the whole is what the split itself allows (each half pays its own FORM rounds,
-   set by its slowest design), before DDS and the sharing of two cores.
+   set by its slowest design), before DDS and the sharing of two cores; and what the
+   machine allows two processes (the halves' job run alone and two at once in separate
+   processes, :mod:`_machine`).
 
 The three variants run in turn on each population (two workers stay up; the one-worker
 variant addresses only the first), so that a change of load on this shared machine hits
@@ -149,6 +151,9 @@ def main() -> int:
         rclpy.shutdown()
         suite.stop()
 
+    from _machine import two_process_ceiling
+
+    t_alone, t_together, machine = two_process_ceiling([X[lo:hi] for X in pops for lo, hi in halves[:1]])
     med = {k: statistics.median(v) for k, v in times.items()}
     overhead = med["one"] / med["local"]
     speedup = med["one"] / med["two"]
@@ -161,6 +166,8 @@ def main() -> int:
           f"speed-up {speedup:.2f}x over 1 worker (target >= 1.6x)")
     print(f"  in-process, the slower half     {med['half'] * 1e3:8.1f} ms per generation   "
           f"{med['local'] / med['half']:.2f}x: the split's own ceiling (no DDS, no second process)")
+    print(f"  the machine: one half's job in 2 processes at once takes {t_together / t_alone:.2f}x its time alone, "
+          f"so 2 workers could gain {machine:.2f}x at most here")
     print(f"  in the workers (their elapsed_s, the slower one) {med['one_server'] * 1e3:.1f} ms with 1, "
           f"{med['two_server'] * 1e3:.1f} ms with 2 ({med['one_server'] / med['two_server']:.2f}x): "
           f"the rest of each call is transport and waiting")
