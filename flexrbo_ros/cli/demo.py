@@ -104,8 +104,9 @@ def run(args: argparse.Namespace) -> int:
             last = {"t": 0.0}
 
             def feedback(fb) -> None:
-                bar(fb)
-                if not bar.bar.enabled and (fb.generation % 10 == 0 or fb.generation == 1):
+                if bar.bar.tty:  # a terminal: the progress bar; a log: a line every 10 generations
+                    bar(fb)
+                elif fb.generation % 10 == 0 or fb.generation == 1:
                     print(f"  generation {fb.generation}/{args.generations}: {fb.evaluations} designs, "
                           f"{fb.non_dominated} non-dominated, hypervolume {fb.hypervolume:.4f}, {fb.elapsed_s:.1f} s",
                           flush=True)
