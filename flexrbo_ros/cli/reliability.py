@@ -98,4 +98,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not within_bounds(x)[0]:
         print("note: the design lies outside the optimisation bounds of Table 6")
+    if args.method in ("form", "is") and params.manoeuvre.window == "residual":
+        print("note: with manoeuvre.window=residual the limit state is rough in omega_1 and FORM can converge to "
+              "a wrong design point, R far off; check it with --method lhs")
     return 0
