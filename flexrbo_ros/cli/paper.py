@@ -392,7 +392,7 @@ def _run(ctx: Context, name: str, bound: float | None):
     try:  # an interrupted report resumes its runs
         res = optimise(spec, resume=True, **kw)
     except CheckpointError as exc:  # another scale, other parameters, or not resumable: run it afresh
-        _note(f"{spec.label}: {exc}; running it afresh")
+        _note(f"{spec.label}: {str(exc).removesuffix('; start the run afresh')}; running it afresh")
         res = optimise(spec, resume=False, **kw)
     write_outputs(res, folder)
     _note(f"{spec.label}: {len(res.solutions)} solution(s), {res.evaluations} designs in {time.perf_counter() - t:.1f} s")

@@ -27,7 +27,7 @@ from typing import Any
 
 from flexrbo_ros.atomic import atomic_write_bytes
 
-__all__ = ["CHECKPOINT_FORMAT", "CheckpointError", "key_path", "save_checkpoint", "load_checkpoint"]
+__all__ = ["CHECKPOINT_FORMAT", "CheckpointError", "key_path", "ensure_key", "save_checkpoint", "load_checkpoint"]
 
 CHECKPOINT_FORMAT = 2  #: 2: signed (1 was a bare pickle)
 _MAGIC = b"flexrbo-checkpoint hmac-sha256\n"
@@ -48,28 +48,56 @@ def key_path() -> Path:
 
 
 def _key(create: bool) -> bytes | None:
+    """The signing key (made, if ``create``, when there is none); CheckpointError (one
+    line, naming the key file) when it cannot be read or made, or is not private."""
     path = key_path()
     try:
         return _read_key(path)
     except FileNotFoundError:
         if not create:
             return None
-    path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CheckpointError(f"cannot read the checkpoint key {path} (FLEXRBO_CHECKPOINT_KEY): "
+                              f"{exc.strerror or exc}") from None
     try:
-        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-    except FileExistsError:  # another process made it first
+        path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        # written whole under a temporary name, then linked into place: a process that
+        # finds the key finds all of it, and of two made at once one wins for both
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}")
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(secrets.token_bytes(32))
+                f.flush()
+                os.fsync(f.fileno())
+            try:
+                os.link(tmp, path)
+            except FileExistsError:  # another process made it first: use that one
+                pass
+        finally:
+            tmp.unlink(missing_ok=True)
         return _read_key(path)
-    with os.fdopen(fd, "wb") as f:
-        f.write(secrets.token_bytes(32))
-        f.flush()
-        os.fsync(f.fileno())
-    return _read_key(path)
+    except OSError as exc:
+        raise CheckpointError(f"cannot make the checkpoint key {path} (FLEXRBO_CHECKPOINT_KEY): "
+                              f"{exc.strerror or exc}") from None
+
+
+def ensure_key() -> None:
+    """Make (or check) the signing key now: a run that will checkpoint fails before its
+    first generation, not after it, when the key cannot be made or read."""
+    _key(create=True)
 
 
 def _read_key(path: Path) -> bytes:
-    key = path.read_bytes()
+    with open(path, "rb") as f:
+        st = os.fstat(f.fileno())
+        key = f.read()
+    if hasattr(os, "getuid") and (st.st_uid != os.getuid() or st.st_mode & 0o077):
+        raise CheckpointError(f"checkpoint key {path} must be yours and private (chmod 600): a key others can read "
+                              f"lets them forge checkpoints that this user's processes would load")
     if len(key) < 16:
-        raise CheckpointError(f"checkpoint key {path} is too short ({len(key)} bytes); delete it to make a new one")
+        raise CheckpointError(f"checkpoint key {path} is too short ({len(key)} bytes); delete it to make a new one "
+                              f"(checkpoints signed with it can then no longer be resumed)")
     return key
 
 

@@ -59,7 +59,7 @@ from pymoo.termination import get_termination
 
 from flexrbo_ros.model.parameters import ManipulatorParameters
 
-from .checkpoint import CHECKPOINT_FORMAT, CheckpointError, load_checkpoint, save_checkpoint
+from .checkpoint import CHECKPOINT_FORMAT, CheckpointError, ensure_key, load_checkpoint, save_checkpoint
 from .evaluation import EvaluationSettings, InProcessEvaluator
 from .problems import REPORTED, Evaluator, ProblemSpec, RBDOProblem, check_quantities, constraint_values, problem_spec, to_design
 
@@ -438,6 +438,8 @@ def optimise(
         raise ValueError("resume needs a checkpoint path (--out DIR)")
 
     t_start = time.perf_counter()
+    if ckpt is not None:
+        ensure_key()
     state = None
     if resume and ckpt.exists():
         state = load_checkpoint(ckpt, pb)

@@ -223,3 +223,48 @@ def test_a_failed_atomic_write_names_the_file_asked_for(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(OSError, match=f"cannot write {tmp_path / 'nope' / 'f.bin'}"):
         atomic.atomic_write_bytes(tmp_path / "nope" / "f.bin", b"x")
+
+
+def _make_key(path, q):
+    os.environ["FLEXRBO_CHECKPOINT_KEY"] = str(path)
+    from flexrbo_ros.optimisation import checkpoint as ck
+
+    try:
+        q.put(ck._key(create=True))
+    except Exception as exc:  # reported to the parent
+        q.put(repr(exc))
+
+
+def test_the_key_is_made_once_whole_by_processes_racing_for_it(tmp_path):
+    """Four processes making the key at once all get the same whole key (a reader had
+    found it empty between its creation and its write: 'too short (0 bytes)')."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    for trial in range(10):
+        path, q = tmp_path / f"t{trial}" / "checkpoint.key", ctx.Queue()
+        procs = [ctx.Process(target=_make_key, args=(path, q)) for _ in range(4)]
+        for p in procs:
+            p.start()
+        got = [q.get(timeout=60) for _ in procs]
+        for p in procs:
+            p.join()
+        assert all(isinstance(k, bytes) and len(k) == 32 for k in got) and len(set(got)) == 1, got
+        assert [f.name for f in path.parent.iterdir()] == ["checkpoint.key"]  # no temporaries left
+
+
+def test_a_key_others_can_read_or_that_cannot_be_made_is_one_clear_error(tmp_path, monkeypatch):
+    from flexrbo_ros.optimisation.checkpoint import CheckpointError
+
+    s = OptimiserSettings(population=8, generations=2, seed=1)
+    key = tmp_path / "open.key"
+    key.write_bytes(os.urandom(32))
+    key.chmod(0o644)
+    monkeypatch.setenv("FLEXRBO_CHECKPOINT_KEY", str(key))
+    with pytest.raises(CheckpointError, match="must be yours and private"):
+        optimise("I-b", settings=s, checkpoint=tmp_path / "a.pkl")
+    monkeypatch.setenv("FLEXRBO_CHECKPOINT_KEY", str(tmp_path))  # a folder
+    seen = []
+    with pytest.raises(CheckpointError, match="checkpoint key .*FLEXRBO_CHECKPOINT_KEY"):
+        optimise("I-b", settings=s, checkpoint=tmp_path / "b.pkl", progress=seen.append)
+    assert seen == []  # refused before the first generation, not after it
