@@ -20,11 +20,12 @@ seconds of simulation time; after the timeout the command falls back to zero. Co
 are clipped to ``max_torque_command``; should the state still diverge (non-finite; a
 command of 10 N m held for about a second spins the hub fast enough), the simulator
 starts a new run from rest at the hub angle reached, drops the command and says so in
-:attr:`SimulatorCore.events`. A design that diverges by itself (no command) in
-:data:`MAX_DIVERGED_RUNS` runs in a row cannot be simulated at this step: the simulator
-then holds the link at rest (:attr:`SimulatorCore.halted`, said once in the events)
-until the settings change, :meth:`SimulatorCore.reset` or
-:meth:`SimulatorCore.start_manoeuvre`.
+:attr:`SimulatorCore.events`. When :data:`MAX_DIVERGED_RUNS` runs in a row diverge (a
+design that cannot be simulated at this step, or commands that keep driving it there),
+the simulator holds the link at rest, starting no more runs and ignoring commands
+(:attr:`SimulatorCore.halted`, said once in the events), until a setting of the
+simulation changes (design, random parameters, seed, uncertainty, model parameters),
+:meth:`SimulatorCore.reset` or :meth:`SimulatorCore.start_manoeuvre`.
 
 With ``random_parameters`` each run draws the uncertain inputs ``u`` (D9/D10) from
 ``numpy.random.default_rng([seed, run])``: reproducible per run, independent across runs.
@@ -103,8 +104,10 @@ def link_points(q: np.ndarray, length: float, n_elements: int, hub_angle: float,
     return np.column_stack([x * c - w * s, x * s + w * c])
 
 
-#: runs in a row that diverge without a torque command before the simulator holds at rest
+#: runs in a row that diverge before the simulator holds the link at rest
 MAX_DIVERGED_RUNS = 3
+#: the settings whose change ends a hold at rest (they change what is simulated)
+_SIMULATION_SETTINGS = ("design", "random_parameters", "seed", "uncertainty", "params", "dt")
 
 
 @dataclass(frozen=True)
@@ -191,7 +194,7 @@ class SimulatorCore:
         self._emitted_at: float | None = None  # sim_time of the last sample given out
         self.events: list[str] = []  #: what the node should log (divergence restarts), drained by it
         self.halted = False  #: holding at rest after MAX_DIVERGED_RUNS divergent runs in a row
-        self._diverged = 0  # runs in a row that diverged without a torque command
+        self._diverged = 0  # runs in a row that diverged
         self._kept: tuple[tuple, np.ndarray, np.ndarray] | None = None  # (key, q (n+1, 1, d), v)
         self._replay: tuple[np.ndarray, np.ndarray] | None = None
         self._record: tuple[list, list] | None = None
@@ -203,11 +206,12 @@ class SimulatorCore:
         the link is held at rest after repeated divergence."""
         new = replace(self.settings, **changes)
         new.validate()
-        self.settings = new
-        held = self.halted
-        self._resume()
-        if held:
-            self.start_run()
+        old, self.settings = self.settings, new
+        if any(getattr(old, k) != getattr(new, k) for k in _SIMULATION_SETTINGS):
+            held = self.halted
+            self._resume()
+            if held:
+                self.start_run()
 
     def _resume(self) -> None:
         """Leave the hold at rest (new settings, a reset or a new manoeuvre)."""
@@ -352,13 +356,14 @@ class SimulatorCore:
                                    f"(hub torque {tau:.4g} N m): a new run from rest at hub angle "
                                    f"{angle:.6g} rad; the torque command is dropped")
                 self._command = None
-                self._diverged = self._diverged + 1 if cmd is None else 0
+                self._diverged += 1
                 if self._diverged >= MAX_DIVERGED_RUNS:
                     self.halted = True
                     self.events.append(
-                        f"the state diverged in {self._diverged} runs in a row without a torque command: "
-                        f"design {self.settings.design.to_array().tolist()} cannot be simulated stably at "
-                        f"dt = {run.dt:g} s; holding the link at rest (change design.* or dt, or call "
+                        f"the state diverged in {self._diverged} runs in a row"
+                        f"{' (with torque commands)' if cmd is not None else ''}: design "
+                        f"{self.settings.design.to_array().tolist()} is not simulated stably at dt = {run.dt:g} s; "
+                        f"holding the link at rest, torque commands ignored (change design.*, or call "
                         f"~/start_manoeuvre or ~/reset)")
                 self.start_run(angle)
                 return
@@ -396,7 +401,7 @@ class SimulatorCore:
                 continue
             if self.step_index % self.settings.publish_every == 0 or self.step_index == self.run.steps:
                 out.append(self.sample())
-            if self.step_index >= self.run.steps and self.settings.repeat:
+            if self.step_index >= self.run.steps and self.settings.repeat and not self.halted:
                 self.start_run()
                 out.append(self.sample())
                 self._first_pending = False

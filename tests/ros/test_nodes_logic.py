@@ -160,9 +160,13 @@ def test_a_design_that_diverges_by_itself_is_held_at_rest_not_restarted_for_ever
     assert "holding the link at rest" in core.events[-1]
     core.events.clear()
     core.command(1.0)  # ignored while held
+    runs = core.run_count
     out = core.advance(1.0)
     assert not core.events and out and all(x.tip_deflection == 0.0 and x.hub_rate == 0.0 for x in out)
     assert np.all(np.diff([x.sim_time for x in out]) > 0)
+    assert core.run_count == runs  # no new runs (nor new random draws) while held
+    core.update(publish_every=2)  # not a change of what is simulated: still held
+    assert core.halted
     core.update(design=Design(2e-5, 0.002, 0.028))
     assert not core.halted
     out = core.advance(1.0)
@@ -172,6 +176,12 @@ def test_a_design_that_diverges_by_itself_is_held_at_rest_not_restarted_for_ever
     assert core.halted
     core.start_manoeuvre()
     assert not core.halted
+    # a controller streaming commands (0 N m at 50 Hz) does not keep it restarting for ever
+    core.events.clear()
+    for _ in range(150):
+        core.command(0.0)
+        core.advance(0.02)
+    assert core.halted and len(core.events) == MAX_DIVERGED_RUNS + 1
 
 
 def test_reset_returns_to_rest_at_zero():
