@@ -425,10 +425,13 @@ def _run_problem(starts: np.ndarray, opt: _Options) -> Generator[np.ndarray, np.
     at the origin), enforcing the per-problem evaluation budget in start order."""
     n_starts, dim = starts.shape
     shared = _Shared()
-    # the starts see g / s, s = g_scale or |g(0)| (1 if g(0) == 0): the iteration is then
-    # the same for g scaled by 1e-300 or 1e300 (|grad g|^2 no longer under- or overflows)
+    # the starts see g / s, s = g_scale or the largest |g| of the first call (the mean
+    # point and the first stencil): the iteration is then the same for g in any units,
+    # 1e-300 or 1e300 (|grad g|^2 no longer under- or overflows), also when g(0) is tiny
+    # beside the gradient. Their tolerance scale is the same as unscaled: g_scale / s
+    # = 1, or |g(0)| / s (their own |g(0)|).
     s, g0_raw = 1.0, None
-    gens = [_run_start(u0, replace(opt, g_scale=1.0), shared) for u0 in starts]
+    gens = [_run_start(u0, replace(opt, g_scale=None if opt.g_scale is None else 1.0), shared) for u0 in starts]
     pending: dict[int, np.ndarray] = {i: next(gen) for i, gen in enumerate(gens)}
     outcomes: list[_Outcome | None] = [None] * n_starts
     zero_from_primary = not np.any(starts[0] != 0.0)
@@ -465,10 +468,11 @@ def _run_problem(starts: np.ndarray, opt: _Options) -> Generator[np.ndarray, np.
         calls += 1
         if first:
             g0 = float(vals[0])  # u = 0 is row 0 either way
+            finite = np.abs(vals[np.isfinite(vals)])
             if opt.g_scale is not None:
                 s = opt.g_scale
-            elif math.isfinite(g0) and g0 != 0.0:
-                s = abs(g0)
+            elif finite.size and finite.max() > 0.0:
+                s = float(finite.max())
             shared.g0, g0_raw = g0 / s, g0
             vals = vals[extra:]
             first = False

@@ -98,6 +98,15 @@ def test_the_units_of_g_do_not_matter(scale, g_scale):
     assert all(math.isfinite(gv) for _, gv in r.history)
 
 
+@pytest.mark.parametrize("g0", [1e-160, 1e-300, -1e-200])
+def test_a_mean_point_all_but_on_the_limit_state(g0):
+    """g(0) tiny beside the gradient (g = g0 + u_0): beta = -g0, not 'zero gradient'
+    (scaling g by 1 / |g(0)| alone made the gradient 1e160 and its square overflow)."""
+    r = form(lambda u: g0 + u[:, 0], 2)
+    assert r.converged and r.status == 0, r.message
+    assert abs(r.beta) <= 1e-150 and r.g0 == g0
+
+
 def test_mean_point_on_limit_state_gives_beta_zero():
     r = form(linear(0.0, [1.0, 1.0]), 2)
     assert r.converged and r.beta == 0.0 and r.reliability == 0.5
