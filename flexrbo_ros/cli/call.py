@@ -386,11 +386,12 @@ def _optimise(args, s) -> int:
             raise
         finally:
             bar.close()
-        if result is None:
-            return _refused("the optimiser rejected the goal: it is busy with another one (one goal at a time)",
-                            args.json)
-        if not result.success:
-            return _refused(result.message, args.json)
+        if result is None or not result.success:
+            why = ("the optimiser rejected the goal: it is busy with another one (one goal at a time)"
+                   if result is None else result.message)
+            if args.json and len(bounds) > 1:  # the bounds done so far are not lost
+                print_json(results + [{"success": False, "message": why}])
+            return _refused(why, args.json and len(bounds) == 1)
         results.append(json.loads(result.result_json))
         if not args.json:
             print(result.message)
@@ -422,4 +423,6 @@ def run(args: argparse.Namespace) -> int:
             return handler(args, s)
         except (TimeoutError, ServerGone) as exc:
             print(f"flexrbo: error: {exc}", file=sys.stderr)
+            if args.json:  # a script parsing stdout gets an answer here too
+                print_json({"success": False, "message": str(exc)})
             return NO_ANSWER
