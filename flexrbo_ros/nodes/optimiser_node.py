@@ -432,13 +432,18 @@ class OptimiserNode(Node):
         os.makedirs(job.output_dir, exist_ok=True)
         ckpt = checkpoint_path(job.output_dir)
         log = self.get_logger().info
+        self.removed_note = ""  # said in the goal's result message too, not only in this log
+
+        def removed(paths) -> None:
+            self.removed_note = (f"removed the results of an earlier run in {job.output_dir}: "
+                                 f"{', '.join(p.name for p in paths)}")
+            log(self.removed_note)
+
         if not (job.resume and ckpt.exists()):
             # a fresh run: once it has its first generation (a refused or failing run
             # leaves them), nothing of an earlier run stays beside it
-            progress = clear_on_first_generation(
-                progress, job.output_dir, lambda removed: log(
-                    f"removed the results of an earlier run in {job.output_dir}: {', '.join(p.name for p in removed)}"),
-                names=RUN_FILES[:-1] + BOUND_PLOTS, keep_folders=())
+            progress = clear_on_first_generation(progress, job.output_dir, removed,
+                                                 names=RUN_FILES[:-1] + BOUND_PLOTS, keep_folders=())
         evaluator = RemoteEvaluator(self.pool, job.spec, job.evaluation, n_chunks=chunks, cancel=cancel, log=log)
         final = RemoteEvaluator(self.pool, job.spec, job.evaluation, quantities=REPORTED,
                                 skip_infeasible_reliability=False, n_chunks=1, cancel=cancel, log=log)
@@ -515,6 +520,8 @@ class OptimiserNode(Node):
             goal_handle.succeed()
             result.success = True
             result.message = summary(res)
+        if getattr(self, "removed_note", ""):
+            result.message += f"\n({self.removed_note})"
         self.get_logger().info(result.message.splitlines()[0])
         return result
 

@@ -83,6 +83,11 @@ def test_action_run_equals_the_in_process_run(ros_env, nodes, tmp_path):
     same_run(got, ref)
     assert (tmp_path / "call" / "result.json").exists() and (tmp_path / "call" / "front.png").exists()
     assert (tmp_path / "call" / "checkpoint.pkl").exists()
+    # a fresh run into the same folder replaces that run, and the client is told so
+    with RosClient(ros_env) as c:
+        status, result = _Run(c, _goal(problem="II-d", population=8, generations=2,
+                                       output_dir=str(tmp_path / "call"))).result(timeout=120)
+    assert result.success and "removed the results of an earlier run in" in result.message, result.message
 
     # headless: the same problem from the node's parameters, run once, exit 0
     headless = nodes("optimiser_node", env=ros_env, name="headless", wait=False,
