@@ -7,6 +7,13 @@
 #
 # The section /flexrbo/reliability applies to every reliability worker (reliability_1,
 # reliability_2, ...): the launch file and `flexrbo up` pass it to each. Units are SI.
+#
+# Read-only (set at start, from this file or -p; `ros2 param set` is refused):
+#   simulator: dt, update_rate, frame_id, marker_points_per_element, model_file, model_overrides
+#   reliability: max_samples, max_designs, max_total_samples, max_concurrent, model_threads,
+#     model_file, model_overrides
+#   optimiser: the headless ones (problem ... no_plots), output_root, server_namespace,
+#     service_type, model_file, model_overrides
 
 # Model parameters shared by every node (they must agree, or the optimiser's limits and
 # the servers' answers describe different manipulators).

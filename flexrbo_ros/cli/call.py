@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 
@@ -107,7 +108,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_fidelity_argument(p)
     p.add_argument("--crossover-prob", type=float, default=0.8, help="SBX crossover probability (default 0.8)")
     p.add_argument("--out", metavar="DIR", default="",
-                   help="results folder on the optimiser's machine (default: its output_root/<problem>)")
+                   help="results folder on the optimiser's machine, a relative one taken from this shell's folder "
+                   "(default: the optimiser's output_root/<problem>)")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
     p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     _common(p, 0.0)
@@ -361,7 +363,9 @@ def _optimise(args, s) -> int:
         raise CLIError(f"--crossover-prob must be in (0, 1] over ROS (0 means the default in an Optimise goal), "
                        f"got {args.crossover_prob:g}")
     for r in bounds:
-        out = args.out
+        # a relative --out means this shell's folder (the optimiser node resolves paths
+        # against its own working directory): sent absolute
+        out = os.path.abspath(args.out) if args.out else args.out
         if out and len(bounds) > 1:
             out = f"{out.rstrip('/')}/R{float(r):.12g}"  # as flexrbo optimise names them
         goal = Optimise.Goal(problem=args.problem, min_reliability=float(r), population=args.population,

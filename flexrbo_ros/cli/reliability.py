@@ -59,6 +59,7 @@ def record(result, method: str, elapsed_s: float) -> dict:
         "failure_probability": result.failure_probability,
         "model_evaluations": result.evaluations,
         "converged": result.converged,
+        "status": result.status,
         "message": result.message,
         "design_point": result.design_point,
         "design_point_physical": (dict(zip(result.physical_names, result.design_point_physical))

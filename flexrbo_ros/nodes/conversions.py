@@ -399,7 +399,7 @@ def reliability_record(fields: Mapping[str, Any], design: Sequence[float] | None
     """EvaluateReliability.Response fields -> the JSON of ``flexrbo reliability --json``.
 
     The keys and values are those of the in-process command, except the ones the
-    service does not carry (``importance_factors``, ``iterations``, ``samples``,
+    service does not carry (``status``, ``importance_factors``, ``iterations``, ``samples``,
     ``variable_names``), which are left out."""
     names = list(fields["design_point_names"])
     phys = [float(v) for v in fields["design_point_physical"]]

@@ -153,7 +153,7 @@ class SimulatorNode(Node):
             return
         if self.core.halted:
             self.get_logger().warning("torque_command ignored: holding the link at rest after repeated divergence "
-                                      "(change design.*, or call ~/start_manoeuvre)", throttle_duration_sec=2.0)
+                                      "(change design.*, or call ~/start_manoeuvre or ~/reset)", throttle_duration_sec=2.0)
         elif applied != msg.data:
             self.get_logger().warning(f"torque_command {msg.data:g} N m clipped to {applied:g} N m "
                                       "(parameter max_torque_command)", throttle_duration_sec=2.0)

@@ -35,7 +35,7 @@ def test_reliability_json_has_the_issue_fields(capsys, method):
     if method == "form":
         assert rec["reliability"] == pytest.approx(norm.cdf(rec["beta"]))
         assert rec["std_error"] is None and rec["ci95"] is None
-        assert rec["converged"] is True and rec["model_evaluations"] <= 60
+        assert rec["converged"] is True and rec["status"] == 0 and rec["model_evaluations"] <= 60
         assert set(rec["design_point_physical"]) == {"youngs_modulus", "density", "tip_mass"}
     else:
         lo, hi = rec["ci95"]
