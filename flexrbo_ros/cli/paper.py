@@ -3,7 +3,8 @@
 Writes ``DIR/report.md`` with its figures (``DIR/fig*.png``) and the optimisation runs
 (``DIR/runs/<problem>[/R<bound>]/``: result.json, solutions.csv, history.csv, plots and
 a checkpoint, so an interrupted report resumes where it stopped; a run of another
-scale or with other parameters in the same folder starts afresh). Sections follow the
+scale, with other parameters or computed by other library code (``code.sha256`` beside
+it) starts afresh). Sections follow the
 paper: Fig. 4 (frequency convergence, manoeuvre and tip response, FRF), Fig. 5 (KL
 eigenpairs), Fig. 6 (MCS convergence), Fig. 7 (envelopes), Table 2 (FORM vs MCS), Fig. 8
 (reliability and objectives over (h, b)), Figs. 9-10 and Table 4 (the optimisations).
@@ -20,6 +21,7 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from flexrbo_ros.atomic import atomic_write_text
 from flexrbo_ros.cli.common import CLIError, add_model_arguments, model_parameters
 from flexrbo_ros.cli.common import MAX_SAMPLES, SEED_MAX, integer
 
@@ -375,6 +377,23 @@ def section_fig8(ctx: Context) -> str:
 
 # ---- Figs. 9-10, Table 4 ---------------------------------------------------------------
 
+#: the file beside a run's checkpoint naming the library code it was computed with
+CODE_FILE = "code.sha256"
+
+
+def library_fingerprint() -> str:
+    """SHA-256 of the numerical library's source (model, reliability, optimisation): a
+    report resumes only runs computed by the same code, so it never shows results of an
+    older model."""
+    import hashlib
+
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for path in sorted(p for sub in ("model", "reliability", "optimisation") for p in (root / sub).glob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
 def _run(ctx: Context, name: str, bound: float | None):
     from flexrbo_ros.optimisation.checkpoint import CheckpointError
     from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
@@ -389,12 +408,18 @@ def _run(ctx: Context, name: str, bound: float | None):
     kw = dict(params=ctx.params, evaluation=EvaluationSettings(),
               settings=OptimiserSettings(population=ctx.population, generations=ctx.generations, seed=ctx.seed),
               checkpoint=checkpoint_path(folder))
+    code = library_fingerprint()
+    stamp = folder / CODE_FILE
+    same_code = stamp.is_file() and stamp.read_text().strip() == code
+    if checkpoint_path(folder).exists() and not same_code:
+        _note(f"{spec.label}: the run in {folder} was computed by other library code; running it afresh")
     try:  # an interrupted report resumes its runs
-        res = optimise(spec, resume=True, **kw)
+        res = optimise(spec, resume=same_code, **kw)
     except CheckpointError as exc:  # another scale, other parameters, or not resumable: run it afresh
         _note(f"{spec.label}: {str(exc).removesuffix('; start the run afresh')}; running it afresh")
         res = optimise(spec, resume=False, **kw)
     write_outputs(res, folder)
+    atomic_write_text(stamp, code + "\n")
     _note(f"{spec.label}: {len(res.solutions)} solution(s), {res.evaluations} designs in {time.perf_counter() - t:.1f} s")
     return res
 

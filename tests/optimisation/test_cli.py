@@ -142,6 +142,13 @@ def test_paper_reruns_at_another_scale_in_the_same_folder(tmp_path, capsys):
     assert "differs in optimiser.population" in err and "running it afresh" in err
     res = json.loads((tmp_path / "runs" / "II-d" / "result.json").read_text())
     assert res["settings"]["optimiser"]["population"] == 8 and res["evaluations"] == 8
+    # the same report again resumes (nothing to redo); after a change of the library code
+    # (here its fingerprint) the runs are computed afresh, not shown from the old code
+    rc, _, err = _run(capsys, *argv, "--population", "8")
+    assert rc == 0 and "afresh" not in err, err
+    (tmp_path / "runs" / "II-d" / "code.sha256").write_text("0" * 64 + "\n")
+    rc, _, err = _run(capsys, *argv, "--population", "8")
+    assert rc == 0 and "computed by other library code; running it afresh" in err, err
 
 
 def test_paper_report_section(tmp_path, capsys):
