@@ -99,7 +99,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--min-reliability", type=float, nargs="+", default=None, metavar="R",
                    help="R(l) of types I and III; several values send one goal after the other")
     p.add_argument("--population", type=int, default=45, help="population size (default 45)")
-    p.add_argument("--generations", type=int, default=100, help="generations (default 100)")
+    p.add_argument("--generations", type=int, default=None,
+                   help="generations (default 100; with --resume: the checkpoint's)")
     p.add_argument("--seed", type=int, default=1, help="seed of the optimiser (default 1)")
     p.add_argument("--method", default="form", choices=["form", "mcs", "lhs", "is"], help="reliability method")
     p.add_argument("--samples", type=int, default=None, help="samples per design of the sampling methods")
@@ -356,7 +357,8 @@ def _optimise(args, s) -> int:
     if args.samples is not None:
         _check_int("--samples", args.samples, 2, UINT32_MAX)
     _check_int("--population", args.population, 1, UINT32_MAX)
-    _check_int("--generations", args.generations, 1, UINT32_MAX)
+    if args.generations is not None:
+        _check_int("--generations", args.generations, 1, UINT32_MAX)
     _check_int("--seed", args.seed, 0, INT64_MAX)
     _check_int("--reliability-seed", args.reliability_seed, 0, INT64_MAX)
     if not 0 < args.crossover_prob <= 1:  # the goal reserves 0 for "the default" (0.8)
@@ -369,11 +371,14 @@ def _optimise(args, s) -> int:
         if out and len(bounds) > 1:
             out = f"{out.rstrip('/')}/R{float(r):.12g}"  # as flexrbo optimise names them
         goal = Optimise.Goal(problem=args.problem, min_reliability=float(r), population=args.population,
-                             generations=args.generations, seed=args.seed, method=args.method, fidelity=args.fidelity,
+                             generations=args.generations or 0, seed=args.seed, method=args.method,
+                             fidelity=args.fidelity,
                              output_dir=out, resume=args.resume, samples=args.samples or 0,
                              reliability_seed=args.reliability_seed, uncertainty=args.uncertainty,
                              crossover_prob=args.crossover_prob, no_plots=args.no_plots)
-        bar = _FeedbackBar(f"{args.problem}" + (f" R(l)={r:g}" if args.min_reliability else ""), args.generations)
+        # the total is not known to this client when a resumed run keeps its checkpoint's
+        total = args.generations or (0 if args.resume else 100)
+        bar = _FeedbackBar(f"{args.problem}" + (f" R(l)={r:g}" if args.min_reliability else ""), total)
         handle_holder = {}
         try:
             status, result = send_goal(s, goal, timeout=args.timeout, on_feedback=bar,

@@ -35,8 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="reliability bound R(l) of types I and III (default 0); several values run "
                         "one after the other (paper: 0 0.33 0.66 1)")
     parser.add_argument("--population", type=integer(4, 100_000), default=45, help="population size (default 45, the paper's)")
-    parser.add_argument("--generations", type=integer(1, 1_000_000), default=100,
-                        help="generations, the initial population counting as the first (default 100)")
+    parser.add_argument("--generations", type=integer(1, 1_000_000), default=None,
+                        help="generations, the initial population counting as the first (default 100; with "
+                        "--resume: the checkpoint's)")
     parser.add_argument("--seed", type=integer(0, SEED_MAX), default=1, help="seed of the optimiser's random generator (default 1)")
     parser.add_argument("--method", default="form", choices=["form", "mcs", "lhs", "is"],
                         help="reliability method (default form, about 27 model runs per design; mcs/lhs/is cost "
@@ -50,8 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--crossover-prob", type=float, default=0.8, help="SBX crossover probability (default 0.8)")
     parser.add_argument("--out", metavar="DIR", help="write result.json, solutions.csv, history.csv, "
                         "plots and the per-generation checkpoint into DIR")
-    parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pkl, up to --generations (more than "
-                        "the run had extends it; needs --out; only checkpoints signed with your key, see flexrbo_ros.optimisation.checkpoint)")
+    parser.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint.pkl, to the run's own number of generations or "
+                        "to --generations (more than the run had extends it; needs --out; only checkpoints signed with your key, see flexrbo_ros.optimisation.checkpoint)")
     parser.add_argument("--json", action="store_true", help="print the result JSON on stdout")
     parser.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     add_model_arguments(parser)
@@ -73,16 +74,17 @@ class ProgressBar:
 
     def __call__(self, rec) -> None:
         best = f" best {rec.best[0]:.5g}" if rec.best else f" nd {rec.n_nondominated:2d} HV {rec.hypervolume:.4f}"
-        eta = rec.elapsed_s / max(1, rec.generation) * (rec.generations - rec.generation)
-        text = (f"gen {rec.generation}/{rec.generations} evals {rec.evaluations}{best} {rec.elapsed_s:.1f}s "
-                f"eta {eta:.0f}s")
+        known = rec.generations > 0  # 0: a total this caller does not know (a resumed goal)
+        eta = rec.elapsed_s / max(1, rec.generation) * (rec.generations - rec.generation) if known else 0.0
+        text = (f"gen {rec.generation}{f'/{rec.generations}' if known else ''} evals {rec.evaluations}{best} "
+                f"{rec.elapsed_s:.1f}s" + (f" eta {eta:.0f}s" if known else ""))
         if self.tty:
             done = int(self.width * rec.generation / max(1, rec.generations))
             self.stream.write(f"\r{self.label} [{'#' * done}{'.' * (self.width - done)}] {text} ")
             self._open = True
         else:
             now = time.monotonic()
-            if now - self._logged < self.log_every_s and rec.generation < rec.generations:
+            if now - self._logged < self.log_every_s and (not known or rec.generation < rec.generations):
                 return
             self._logged = now
             self.stream.write(f"{self.label} {text}\n")
@@ -132,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
     if args.resume and not args.out:
         raise CLIError("--resume needs --out DIR (the checkpoint lives there)")
     params = model_parameters(args)
-    settings = OptimiserSettings(population=args.population, generations=args.generations, seed=args.seed,
+    settings = OptimiserSettings(population=args.population, generations=args.generations or 100, seed=args.seed,
                                  crossover_prob=args.crossover_prob)
     evaluation = EvaluationSettings(method=args.method, samples=args.samples, seed=args.reliability_seed,
                                     uncertainty=args.uncertainty, fidelity=args.fidelity)
@@ -164,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
                                                  keep_folders=None if several else ())
         try:
             res = optimise(s, params=params, evaluation=evaluation, settings=settings, checkpoint=ckpt,
-                           resume=args.resume, progress=progress)
+                           resume=args.resume, resume_generations=args.generations is None, progress=progress)
         except KeyboardInterrupt:
             bar.close()
             if ckpt is not None and ckpt.exists():

@@ -439,6 +439,8 @@ class OptimiseJob:
     output_dir: str
     resume: bool
     plots: bool
+    #: resume without a number of generations: keep the checkpoint's total
+    resume_generations: bool = False
 
 
 def default_output_dir(root: str, spec: Any) -> str:
@@ -496,7 +498,8 @@ def optimise_job(problem: Any, min_reliability: Any = 0.0, population: Any = 0, 
     if not isinstance(output_dir, str):
         raise RequestError("output_dir must be a string")
     out = output_dir.strip() or default_output_dir(output_root, spec)
-    return OptimiseJob(spec, settings, evaluation, out, bool(resume), not bool(no_plots))
+    return OptimiseJob(spec, settings, evaluation, out, bool(resume), not bool(no_plots),
+                       resume_generations=bool(resume) and not generations)
 
 
 def solution_fields(solution: Mapping[str, Any]) -> dict[str, Any]:

@@ -452,6 +452,7 @@ class OptimiserNode(Node):
                                f"per generation; output {job.output_dir}")
         res = optimise(job.spec, params=self.params, evaluation=job.evaluation, settings=job.settings,
                        evaluator=evaluator, final_evaluator=final, checkpoint=ckpt, resume=job.resume,
+                       resume_generations=job.resume_generations,
                        progress=progress, cancel=cancel)
         paths = write_outputs(res, job.output_dir, plots=job.plots)
         files = [str(p) for p in paths.values()] + ([str(ckpt)] if ckpt.exists() else [])

@@ -375,6 +375,7 @@ def optimise(
     final_evaluator: Evaluator | None = None,
     checkpoint: str | os.PathLike | None = None,
     resume: bool = False,
+    resume_generations: bool = False,
     progress: Callable[[GenerationRecord], None] | None = None,
     cancel: Callable[[], bool] | None = None,
     objective_range: tuple[np.ndarray, np.ndarray] | None = None,
@@ -406,7 +407,8 @@ def optimise(
         ``settings.generations`` may differ from the checkpoint's (no smaller than the
         generations it holds): a finished run is then extended, and ends exactly as an
         uninterrupted run of that many generations (NSGA-II and GA do not depend on the
-        total).
+        total). With ``resume_generations`` (the caller named no number of generations)
+        a resumed run keeps the checkpoint's total instead.
     progress
         Called after every generation with a :class:`GenerationRecord`.
     cancel
@@ -443,6 +445,9 @@ def optimise(
     state = None
     if resume and ckpt.exists():
         state = load_checkpoint(ckpt, pb)
+        if resume_generations:  # continue the run as it was started, not to the default total
+            settings = replace(settings, generations=int(state["key"]["optimiser"]["generations"]))
+            key = _run_key(spec, settings, evaluation, params)
         diff = [d for d in _key_difference(state["key"], key) if d != "optimiser.generations"]
         if diff:
             raise CheckpointError(f"checkpoint {ckpt} belongs to a different run (differs in {', '.join(diff)})")

@@ -42,6 +42,9 @@ def test_optimise_json_files_and_resume(tmp_path, capsys):
     # a finished run resumed gives the same solutions
     rc, stdout, err = _run(capsys, *args, "--resume")
     assert rc == 0 and json.loads(stdout)["solutions"] == doc["solutions"]
+    # also without its --generations: the run's own 5, not the default 100
+    rc, stdout, err = _run(capsys, *[a for a in args if a not in ("--generations", "5")], "--resume")
+    assert rc == 0 and len(json.loads(stdout)["history"]) == 5 and json.loads(stdout)["solutions"] == doc["solutions"]
 
 
 def test_a_fresh_run_leaves_nothing_of_an_earlier_one(tmp_path, capsys):

@@ -127,6 +127,22 @@ def test_resume_extends_a_finished_run_to_more_generations(tmp_path):
     _same(full, optimise("I-c", settings=s6, checkpoint=tmp_path / "part.pkl", resume=True))
 
 
+def test_resume_without_a_number_of_generations_keeps_the_checkpoints(tmp_path):
+    """A run of 6 generations stopped after 2 and resumed without naming the generations
+    ends after its own 6 (not the default 100, nor refused), exactly as uninterrupted; a
+    finished run resumed so does nothing more."""
+    s6 = OptimiserSettings(population=10, generations=6, seed=3)
+    full = optimise("I-c", settings=s6)
+    progress, cancel = _stop_after(2)
+    optimise("I-c", settings=s6, checkpoint=tmp_path / "ck.pkl", progress=progress, cancel=cancel)
+    default = OptimiserSettings(population=10, seed=3)  # generations: the default 100
+    resumed = optimise("I-c", settings=default, checkpoint=tmp_path / "ck.pkl", resume=True, resume_generations=True)
+    assert [h.generation for h in resumed.history] == [1, 2, 3, 4, 5, 6]
+    _same(full, resumed)
+    again = optimise("I-c", settings=default, checkpoint=tmp_path / "ck.pkl", resume=True, resume_generations=True)
+    assert len(again.history) == 6 and again.solutions == full.solutions
+
+
 def test_resume_refuses_another_run(tmp_path):
     s = OptimiserSettings(population=8, generations=2, seed=1)
     optimise("I-b", settings=s, checkpoint=tmp_path / "ck.pkl")

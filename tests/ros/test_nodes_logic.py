@@ -326,7 +326,10 @@ def test_optimise_goals_take_the_in_process_defaults_and_refuse_with_a_reason():
     job = cv.optimise_job("II-d", output_root="/tmp/r")
     assert (job.settings.population, job.settings.generations, job.settings.seed) == (45, 100, 1)
     assert job.settings.crossover_prob == 0.8 and job.evaluation.method == "form" and job.evaluation.seed == 0
-    assert job.output_dir == "/tmp/r/II-d" and job.plots and not job.resume
+    assert job.output_dir == "/tmp/r/II-d" and job.plots and not job.resume and not job.resume_generations
+    # resume with generations left at 0: the checkpoint's total, not the default 100
+    assert cv.optimise_job("II-d", resume=True, output_root="/tmp/r").resume_generations
+    assert not cv.optimise_job("II-d", generations=7, resume=True, output_root="/tmp/r").resume_generations
     job = cv.optimise_job("i-b", 0.33, 10, 3, 7, "lhs", "", "", False, 500, 4, "field", 0.9, True)
     assert job.spec.name == "I-b" and job.spec.min_reliability == 0.33 and job.output_dir.endswith("I-b_R0.33")
     assert (job.evaluation.samples, job.evaluation.seed, job.evaluation.uncertainty) == (500, 4, "field")
