@@ -21,8 +21,9 @@ import time
 import numpy as np
 
 from _timing import best_of, keep_freed_memory  # bench/ is on sys.path when run as a script
+from flexrbo_ros.model import manoeuvre as mv
 from flexrbo_ros.model import parallel
-from flexrbo_ros.model.dynamics import tip_vibration
+from flexrbo_ros.model.dynamics import build_system, linear_response, tip_vibration
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, ManipulatorParameters
 from flexrbo_ros.reliability import ManipulatorLimitState, design_reliability
 from flexrbo_ros.reliability.sampling import _lhs_normal
@@ -34,6 +35,34 @@ POPULATION = 45
 def line(name, value, target, good, extra=""):
     print(f"{name:52s} {value:>14s}   target {target:<10s} {'OK' if good else 'MISSED'}{('   ' + extra) if extra else ''}")
     return good
+
+
+class RecordingLimitState(ManipulatorLimitState):
+    """The limit state, keeping the (designs, u) rows of every model call."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.recorded: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def delta(self, u, k_index=None):
+        k = np.zeros(len(u), dtype=int) if k_index is None else np.asarray(k_index, dtype=int)
+        self.recorded.append((self.designs[k], np.array(u, dtype=float)))
+        return super().delta(u, k_index)
+
+
+def without_peak_search(calls, params, repeat) -> float:
+    """Wall time [s] of the model calls ``calls`` up to, not including, the peak search."""
+    def run():
+        for d, u in calls:
+            linear_response(build_system(d, params, u))
+    return best_of(run, repeat)[0]
+
+
+def peak_search_alone(calls, params, repeat) -> float:
+    """Wall time [s] of the peak searches of ``calls`` (responses built beforehand)."""
+    t0, t1 = mv.window(params.manoeuvre)
+    responses = [linear_response(build_system(d, params, u)) for d, u in calls]
+    return best_of(lambda: [r.peak_abs_tip(t0, t1) for r in responses], repeat)[0]
 
 
 def main() -> int:
@@ -94,6 +123,42 @@ def main() -> int:
         parallel.set_threads(None)
         print(f"{'  the same in one thread':52s} {t_s1 / t_b1:>13.1f}x   batched {t_b1:.3f} s, separate {t_s1:.3f} s "
               f"(separate calls are too small to be cut among threads)")
+    # the ceiling of a free peak search (per row) and a free batched engine, from the same calls
+    rec_b = RecordingLimitState(pop, params)
+    design_reliability(pop, params, limit_state=rec_b)
+    rec_s = [RecordingLimitState(x, params) for x in pop]
+    for x, ls in zip(pop, rec_s):
+        design_reliability(x, params, limit_state=ls)
+    calls_sep = [c for ls in rec_s for c in ls.recorded]
+    one_row = [(pop[:1], np.zeros((1, 3)))]
+    p1 = peak_search_alone(one_row, params, max(args.repeat, 20))
+    peak_b = peak_search_alone(rec_b.recorded, params, args.repeat)
+    peak_s = peak_search_alone(calls_sep, params, args.repeat)
+    floor_b = without_peak_search(rec_b.recorded, params, args.repeat)
+    # separate calls keep everything but their peak searches' per-row cost; the batched
+    # run keeps its model calls' floor and a 1-row peak search per call
+    per_row_b = peak_b - p1 * len(rec_b.recorded)  # the peak searches' per-row cost [s]
+    per_row_s = peak_s - p1 * len(calls_sep)
+    t_sep_free = t_sep - per_row_s
+    t_batch_free = floor_b + p1 * len(rec_b.recorded)
+    engine_b = t_batch - m_batch
+    print(f"{'  ceiling: peak search free per row':52s} {t_sep_free / (t_batch_free + engine_b):>13.1f}x   "
+          f"separate {t_sep_free:.3f} s, batched {t_batch_free + engine_b:.3f} s: the batched model without its "
+          f"peak search {floor_b * 1e3:.1f} ms ({floor_b / runs_b * 1e6:.1f} us/run: assembly, eigen-decomposition, "
+          f"modal fit) + {len(rec_b.recorded)} x {p1 * 1e3:.2f} ms (a 1-row peak search) + the engine "
+          f"{engine_b * 1e3:.1f} ms; the peak searches took {peak_b * 1e3:.1f} ms batched, {peak_s * 1e3:.1f} ms separate")
+    print(f"{'  ceiling: the same with the batched engine free':52s} {t_sep_free / t_batch_free:>13.1f}x")
+    # the fraction lam of the peak searches' per-row cost at which the ratio is 10 (engine free)
+    denom = 10 * per_row_b - per_row_s
+    lam = (t_sep_free - 10 * t_batch_free) / denom if denom > 0 else 1.0
+    if lam <= 0:
+        need = "is out of reach even with both free"
+    elif lam >= 1:
+        need = "is within reach of a cheaper batched engine alone"
+    else:
+        need = (f"needs the batched engine free AND the peak search {1 / lam:.1f}x cheaper per row "
+                f"({per_row_b / runs_b * 1e6:.0f} -> {lam * per_row_b / runs_b * 1e6:.1f} us/run)")
+    print(f"{'  so 10x':52s} {'':>14s}   {need}")
     return 0 if ok else 1
 
 
