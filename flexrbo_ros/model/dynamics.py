@@ -6,6 +6,7 @@ model. One call handles many designs and many uncertain-input samples at once: r
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +16,7 @@ from . import parallel
 from .fem import Matrices, assemble
 from .linear_response import LinearResponse
 from .modal import Modes, modal_damping_ratios, modes
-from .parameters import ManipulatorParameters, ParameterError
+from .parameters import ManipulatorParameters, ParameterError, validate_designs
 from .uncertainty import Properties, UncertaintyModel
 
 FIDELITIES = ("linear", "nonlinear")
@@ -58,9 +59,34 @@ def _check_fidelity(fidelity: str) -> None:
         raise ParameterError(f"fidelity must be one of {FIDELITIES}, got {fidelity!r}")
 
 
+def _keyword_options(fn, skip: tuple[str, ...]) -> tuple[str, ...]:
+    return tuple(n for n, p in inspect.signature(fn).parameters.items()
+                 if p.kind is p.KEYWORD_ONLY and n not in skip)
+
+
+def model_options(fidelity: str) -> tuple[str, ...]:
+    """Names of the ``options`` of :func:`tip_vibration` for a fidelity: the peak search's
+    (:meth:`LinearResponse.peak_abs_tip`) or the integrator's (``integrate``)."""
+    _check_fidelity(fidelity)
+    if fidelity == "linear":
+        return _keyword_options(LinearResponse.peak_abs_tip, ())
+    from .nonlinear_response import integrate
+
+    return _keyword_options(integrate, ("keep_states",))
+
+
+def check_model_options(fidelity: str, options) -> None:
+    """One ParameterError naming the options ``tip_vibration`` does not take."""
+    known = model_options(fidelity)
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise ParameterError(f"unknown {fidelity} model option{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} "
+                             f"(options: {', '.join(known)})")
+
+
 def tip_vibration(
     designs,
-    params: ManipulatorParameters,
+    params: ManipulatorParameters | None = None,
     u=None,
     *,
     uncertainty: str = "lumped",
@@ -80,9 +106,12 @@ def tip_vibration(
     to its own tolerance), so a large call is cut into one block per thread and the
     threads never change a value.
     """
-    _check_fidelity(fidelity)
+    check_model_options(fidelity, options)
+    params = ManipulatorParameters() if params is None else params
+    if not isinstance(params, ManipulatorParameters):
+        raise ParameterError(f"params must be ManipulatorParameters, got {type(params).__name__}")
     threads = parallel.default_threads() if threads is None else threads
-    designs = np.atleast_2d(np.asarray(designs, float))
+    designs = validate_designs(designs, params)
     N = designs.shape[0] if u is None else max(designs.shape[0], np.shape(u)[0])
     designs = np.broadcast_to(designs, (N, 3))
     u = None if u is None else np.asarray(u)

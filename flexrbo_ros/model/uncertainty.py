@@ -28,6 +28,7 @@ from .fem import Mesh, mesh
 from .manoeuvre import rigid_inertia
 from .parameters import ManipulatorParameters, ParameterError
 from .random_field import KLExpansion, kl_expansion
+from ..seeding import generator
 from .section import area, second_moment
 
 UNCERTAINTY_MODES = ("lumped", "field")
@@ -120,6 +121,8 @@ class UncertaintyModel:
             u = np.asarray(u, float)
             if u.shape != (N, self.dim):
                 raise ValueError(f"u must have shape ({N}, {self.dim}), got {u.shape}")
+            if not np.all(np.isfinite(u)):
+                raise ParameterError("u (the standard-normal inputs) must be finite")
             if self.mode == "lumped":
                 e_mult = (1 + unc.cov_youngs_modulus * u[:, 0]).reshape(shape)
                 r_mult = (1 + unc.cov_density * u[:, 1]).reshape(shape)
@@ -162,7 +165,7 @@ def standard_normal_samples(n: int, dim: int, seed=None, method: str = "lhs") ->
     paper's MCS) via :class:`scipy.stats.qmc.LatinHypercube`, or plain random."""
     if not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"number of samples must be a positive integer, got {n!r}")
-    rng = np.random.default_rng(seed)
+    rng = generator(seed)
     if method == "lhs":
         return norm.ppf(qmc.LatinHypercube(d=dim, seed=rng).random(n))
     if method == "random":

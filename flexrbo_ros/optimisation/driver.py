@@ -193,7 +193,7 @@ class GenerationRecord:
 
 @dataclass
 class OptimisationResult:
-    """A finished (or cancelled) run; :meth:`to_dict` is the issue's result JSON."""
+    """A finished (or cancelled) run; :meth:`to_dict` is the result JSON of ``flexrbo optimise --json`` (and result.json)."""
 
     problem: ProblemSpec
     settings: OptimiserSettings
@@ -429,6 +429,10 @@ def optimise(
     spec = problem if isinstance(problem, ProblemSpec) else problem_spec(problem)
     if min_reliability is not None:
         spec = spec.with_min_reliability(min_reliability)
+    for name, value, cls in (("params", params, ManipulatorParameters), ("evaluation", evaluation, EvaluationSettings),
+                             ("settings", settings, OptimiserSettings)):
+        if value is not None and not isinstance(value, cls):
+            raise ValueError(f"{name} must be of type {cls.__name__} (or None for the defaults), got {type(value).__name__}")
     params = params or ManipulatorParameters()
     evaluation = evaluation or EvaluationSettings()
     settings = settings or OptimiserSettings()
@@ -437,7 +441,7 @@ def optimise(
     key = _run_key(spec, settings, evaluation, params)
     ckpt = Path(checkpoint) if checkpoint is not None else None
     if resume and ckpt is None:
-        raise ValueError("resume needs a checkpoint path (--out DIR)")
+        raise ValueError("resume needs the checkpoint to resume from (checkpoint=...; in the CLI, --out DIR)")
 
     t_start = time.perf_counter()
     if ckpt is not None:

@@ -54,7 +54,7 @@ class EvaluationSettings:
             raise ValueError(f"reliability method must be one of {', '.join(RELIABILITY_METHODS)}, got {self.method!r}")
         if self.samples is not None:
             if self.method == "form":
-                raise ValueError("--samples applies to the sampling methods (mcs, lhs, is), not to form")
+                raise ValueError("samples applies to the sampling methods (mcs, lhs, is), not to form")
             if isinstance(self.samples, bool) or not isinstance(self.samples, (int, np.integer)) or self.samples < 2:
                 raise ValueError(f"samples must be an integer >= 2, got {self.samples!r}")
         for name in ("seed", "sigma_seed"):

@@ -47,7 +47,7 @@ QUANTITIES: dict[str, tuple[str, str, str]] = {
     "static_tip_deflection": ("min", "m", r"$y_t$ [m]"),
     "omega1": ("max", "rad/s", r"$\omega_1$ [rad/s]"),
 }
-#: every quantity a result reports per solution (the issue's list), in this order
+#: every quantity a result reports per solution (the columns of solutions.csv), in this order
 REPORTED = ("mass", "actuator_power", "sigma_omega1", "reliability", "static_tip_deflection", "omega1")
 #: the paper's minimum reliabilities R(l) (Table 4)
 PAPER_MIN_RELIABILITIES = (0.0, 0.33, 0.66, 1.0)
@@ -73,6 +73,8 @@ class ProblemSpec:
 
     def with_min_reliability(self, value: float) -> "ProblemSpec":
         """This problem with ``R(l) = value`` (only types I and III have the bound)."""
+        if isinstance(value, (str, bytes, bool, np.bool_)):
+            raise ProblemError(f"minimum reliability must be a number in [0, 1], got {value!r}")
         try:
             value = float(value)
         except (TypeError, ValueError):
@@ -80,7 +82,7 @@ class ProblemSpec:
         if not (math.isfinite(value) and 0.0 <= value <= 1.0):
             raise ProblemError(f"minimum reliability must be in [0, 1], got {value!r}")
         if not self.reliability_constraint and value != 0.0:
-            raise ProblemError(f"{self.name} maximises the reliability and has no bound R(l); drop --min-reliability")
+            raise ProblemError(f"{self.name} maximises the reliability and has no bound R(l): give no minimum reliability")
         return replace(self, min_reliability=value)
 
     @property

@@ -42,6 +42,7 @@ whether it is solved alone (:func:`form`) or in a batch.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass, field, replace
@@ -51,6 +52,7 @@ import numpy as np
 from scipy.special import ndtr  # Phi; what scipy.stats.norm.cdf/sf call, without their ~0.1 ms overhead
 
 from flexrbo_ros.reliability.checks import count, limit_state_values
+from flexrbo_ros.seeding import check_seed, generator
 from flexrbo_ros.reliability.result import FormResult
 
 __all__ = ["form", "form_batch"]
@@ -549,7 +551,7 @@ def _starts(u0: np.ndarray, multistart: int, scale: float, seed) -> np.ndarray:
         raise ValueError("multistart must be >= 0")
     if multistart == 0:
         return u0[None, :]
-    rng = np.random.default_rng(seed)
+    rng = generator(seed)
     extra = u0 + scale * rng.standard_normal((multistart, u0.size))
     return np.concatenate([u0[None, :], extra], axis=0)
 
@@ -627,6 +629,10 @@ def form_batch(
             U0 = np.broadcast_to(U0, (K, dim))
         elif U0.shape != (K, dim):
             raise ValueError(f"u0 must have shape ({dim},) or ({K}, {dim}), not {U0.shape}")
+        if not np.all(np.isfinite(U0)):
+            raise ValueError("u0 must be finite")
+    if isinstance(seed, (str, bytes, bool, np.bool_)):
+        check_seed(seed)  # one clear error (not a sequence of characters or bytes)
     if seed is not None and not isinstance(seed, (int, np.integer, np.random.SeedSequence,
                                                    np.random.Generator, np.random.BitGenerator)):
         try:
@@ -638,6 +644,7 @@ def form_batch(
             raise ValueError(f"seed must be one value or a sequence of K={K} seeds")
     else:
         seeds = [seed] * K
+    seeds = [check_seed(v) for v in seeds]
 
     problems = [_run_problem(_starts(U0[k].copy(), int(multistart), float(multistart_scale), seeds[k]), opt)
                 for k in range(K)]
@@ -665,6 +672,21 @@ def form_batch(
                 results[k] = stop.value
                 del pending[k]
     return [r for r in results]  # type: ignore[misc]
+
+
+#: the keyword options of :func:`form` and :func:`form_batch`
+FORM_OPTIONS: tuple[str, ...] = tuple(
+    name for name, p in inspect.signature(form_batch).parameters.items() if p.kind is p.KEYWORD_ONLY)
+
+
+def check_options(options, where: str = "form", renamed: dict[str, str] | None = None) -> None:
+    """One ValueError naming the unknown keyword options (and the known ones, under the
+    names ``renamed`` gives them in ``where``)."""
+    unknown = sorted(set(options) - set(FORM_OPTIONS))
+    if unknown:
+        names = [(renamed or {}).get(n, n) for n in FORM_OPTIONS]
+        raise ValueError(f"{where}: unknown option{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} "
+                         f"(options: {', '.join(names)})")
 
 
 def form(g: Callable[[np.ndarray], np.ndarray], dim: int, **options: Any) -> FormResult:
@@ -750,7 +772,17 @@ def form(g: Callable[[np.ndarray], np.ndarray], dim: int, **options: Any) -> For
         values of ``g`` end the iteration with ``status=3`` rather than raising.
     """
 
+    check_options(options)
+
     def g_batch(u: np.ndarray, k_index: np.ndarray) -> np.ndarray:
         return g(u)
 
     return form_batch(g_batch, 1, dim, **options)[0]
+
+
+# help(form) shows its options with their defaults (those of form_batch)
+form.__signature__ = inspect.Signature(
+    [inspect.Parameter("g", inspect.Parameter.POSITIONAL_OR_KEYWORD),
+     inspect.Parameter("dim", inspect.Parameter.POSITIONAL_OR_KEYWORD)]
+    + [p for p in inspect.signature(form_batch).parameters.values() if p.kind is p.KEYWORD_ONLY],
+    return_annotation="FormResult")

@@ -69,10 +69,10 @@ from typing import Any
 
 import numpy as np
 
-from flexrbo_ros.model.dynamics import FIDELITIES, tip_vibration
+from flexrbo_ros.model.dynamics import FIDELITIES, check_model_options, tip_vibration
 from flexrbo_ros.model.parameters import ManipulatorParameters, validate_designs
 from flexrbo_ros.model.uncertainty import UNCERTAINTY_MODES, UncertaintyModel
-from flexrbo_ros.reliability.form import form_batch
+from flexrbo_ros.reliability.form import FORM_OPTIONS, check_options, form_batch
 from flexrbo_ros.reliability.result import FormResult, SamplingResult
 from flexrbo_ros.reliability.sampling import DEFAULT_MAX_COV, importance_sampling_batch, monte_carlo_batch
 
@@ -129,6 +129,7 @@ class ManipulatorLimitState:
         self.uncertainty = uncertainty
         self.fidelity = fidelity
         self.model_options = dict(model_options or {})
+        check_model_options(fidelity, self.model_options)
         self.model = UncertaintyModel(self.params, uncertainty)
         self.limit = float(self.params.limits.vibration)
         self.evaluations = 0
@@ -159,7 +160,10 @@ class ManipulatorLimitState:
             if self.K != 1:
                 raise ValueError(f"k_index is required with K={self.K} designs")
             k_index = np.zeros(len(u), dtype=int)
-        k_index = np.asarray(k_index, dtype=int).reshape(-1)
+        k_index = np.asarray(k_index)
+        if k_index.dtype.kind not in "iu":
+            raise ValueError(f"k_index must hold integer design indices, got dtype {k_index.dtype}")
+        k_index = k_index.astype(int, copy=False).reshape(-1)
         if k_index.shape != (len(u),):
             raise ValueError(f"k_index must have {len(u)} entries, got {k_index.size}")
         if len(u) == 0:
@@ -266,11 +270,20 @@ def design_reliability(
         if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
             raise ValueError(f"samples must be an integer >= 2, got {samples!r}")
     if method in ("mcs", "lhs"):
+        if form_options:
+            names = sorted(form_options)
+            known = [n for n in names if n in FORM_OPTIONS or n == "form_method"]
+            raise ValueError(f"design_reliability: method {method!r} takes no option {', '.join(names)}"
+                             + (f" ({', '.join(known)}: FORM, for methods form and is)" if known else ""))
         sampling = "lhs" if method == "lhs" else "random"
         res = monte_carlo_batch(ls, ls.K, ls.dim, int(samples), seed=seed, sampling=sampling,
                                 batch_size=batch_size, max_cov=max_cov)
         return _annotate(res, ls)
 
+    if "method" in form_options:  # cannot happen through the keyword, only through **{"method": ...}
+        raise ValueError("the FORM variant is given as form_method ('ihlrf' or 'hlrf')")
+    check_options({("method" if k == "form_method" else k): v for k, v in form_options.items()},
+                  "design_reliability", renamed={"method": "form_method"})
     opts = dict(FORM_DEFAULTS)
     if "form_method" in form_options:
         form_options["method"] = form_options.pop("form_method")

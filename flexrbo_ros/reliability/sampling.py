@@ -27,6 +27,7 @@ import numpy as np
 from scipy.stats import norm
 
 from flexrbo_ros.reliability.checks import count, limit_state_values
+from flexrbo_ros.seeding import check_seed, generator
 from flexrbo_ros.reliability.result import SamplingResult
 
 __all__ = [
@@ -82,7 +83,9 @@ def _is_single_seed(seed) -> bool:
 def _seeds(seed, K: int) -> tuple[list, bool]:
     """Per-problem seeds and whether they are shared (common random numbers)."""
     if _is_single_seed(seed):
-        return [seed] * K, True
+        return [check_seed(seed)] * K, True
+    if isinstance(seed, (str, bytes)):
+        check_seed(seed)  # one clear error, not a sequence of characters
     try:
         seeds = list(seed)
     except TypeError:
@@ -90,7 +93,7 @@ def _seeds(seed, K: int) -> tuple[list, bool]:
                          f"them, got {seed!r}") from None
     if len(seeds) != K:
         raise ValueError(f"seed must be one value or a sequence of K={K} seeds, got {len(seeds)}")
-    return seeds, False
+    return [check_seed(v, f"seed[{k}]") for k, v in enumerate(seeds)], False
 
 
 def _lhs_normal(rng: np.random.Generator, samples: int, dim: int) -> np.ndarray:
@@ -247,7 +250,7 @@ def monte_carlo_batch(g_batch: GBatch, K: int, dim: int, samples: int, *, seed=0
     def draw(k: int) -> np.ndarray:
         if shared and "u" in cache:
             return cache["u"]
-        rng = np.random.default_rng(seeds[k])
+        rng = generator(seeds[k])
         u = _lhs_normal(rng, samples, dim) if sampling == "lhs" else rng.standard_normal((samples, dim))
         if shared:
             cache["u"] = u
@@ -277,7 +280,9 @@ def monte_carlo_batch(g_batch: GBatch, K: int, dim: int, samples: int, *, seed=0
 def monte_carlo(g: Callable[[np.ndarray], np.ndarray], dim: int, samples: int, *,
                 seed=0, sampling: str = "lhs", batch_size: int | None = None,
                 max_cov: float = DEFAULT_MAX_COV) -> SamplingResult:
-    """Monte Carlo estimate of ``P_f = P[g(U) < 0]``, ``U ~ N(0, I_dim)``.
+    """Monte Carlo estimate of ``P_f = P[g(U) < 0]``, ``U ~ N(0, I_dim)``: the failure
+    probability integral of paper Eq. 26 by sampling, with Latin hypercube sampling as in
+    the paper's MCS (Sect. 2.3) by default.
 
     Parameters
     ----------
@@ -338,7 +343,7 @@ def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, sample
         if shared and "z" in cache:
             z = cache["z"]
         else:
-            z = np.random.default_rng(seeds[k]).standard_normal((samples, dim))
+            z = generator(seeds[k]).standard_normal((samples, dim))
             if shared:
                 cache["z"] = z
         return C[k] + z
@@ -382,7 +387,8 @@ def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, sample
 def importance_sampling(g: Callable[[np.ndarray], np.ndarray], dim: int, center, samples: int,
                         *, seed=0, batch_size: int | None = None,
                         target: str = "failure", max_cov: float = DEFAULT_MAX_COV) -> SamplingResult:
-    """Importance-sampling estimate of ``P_f`` with sampling density ``N(center, I)``.
+    """Importance-sampling estimate of ``P_f`` (paper Eq. 26) with sampling density
+    ``N(center, I)``, usually centred at FORM's design point (Eq. 27).
 
     ``P_f ~ mean(1[g(v) < 0] w(v))`` with ``w(v) = phi(v) / phi(v - center)
     = exp(|center|^2 / 2 - v.center)``. ``std_error`` is the sample standard deviation of
