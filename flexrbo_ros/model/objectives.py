@@ -6,7 +6,8 @@
   sample-based from ``n_s`` Latin-hypercube samples (the paper uses n_s = 100), or a
   first-order estimate ``|d omega_1 / d u|`` at the mean (``sigma_method="first-order"``).
 - f5 ``static_tip_deflection`` ``y_t = f_t L^3 / (3 E I)`` [m] (D3).
-- f6 ``omega1`` first non-zero natural frequency [rad/s] with a free hub (D4); ``omega2``.
+- f6 ``omega1`` first non-zero natural frequency [rad/s] with a free hub (D4; the option
+  ``hub.frequencies = "clamped"`` takes the cantilever's, for f3, f6 and h2); ``omega2``.
 - h1 ``= y_t - y^(u)`` [m], h2 ``= omega^(l) - omega_1`` [rad/s]: feasible when <= 0.
 - g1 ``residual_vibration`` ``delta`` [m] at the mean inputs (D8).
 
@@ -80,10 +81,11 @@ def static_tip_deflection(designs, params: ManipulatorParameters) -> np.ndarray:
     return params.limits.tip_force * params.link.length**3 / (3.0 * ei)
 
 
-def natural_frequencies(designs, params: ManipulatorParameters, u=None, *, uncertainty="lumped", hub="free", n=2):
-    """The first ``n`` non-zero natural frequencies [rad/s], (K, n) (D4)."""
+def natural_frequencies(designs, params: ManipulatorParameters, u=None, *, uncertainty="lumped", hub=None, n=2):
+    """The first ``n`` non-zero natural frequencies [rad/s], (K, n) (D4), with the hub
+    ``hub`` ("free" or "clamped"; default ``params.hub.frequencies``)."""
     system = build_system(validate_designs(designs, params), params, u, uncertainty)
-    md = modes(system.matrices, hub)
+    md = modes(system.matrices, params.hub.frequencies if hub is None else hub)
     return md.omega_elastic[:, :n]
 
 
@@ -139,13 +141,40 @@ def evaluate(
     uncertainty: str = "lumped",
     sigma_method: str = "samples",
 ) -> Objectives:
-    """Every Table 1 quantity (but the reliability) of K designs (K, 3) in one batch."""
+    """Every Table 1 quantity (but the reliability) of K designs in one batch.
+
+    Parameters
+    ----------
+    designs
+        ``(K, 3)`` (or ``(3,)``) designs ``[I_m1 kg m^2, h m, b m]``, validated.
+    params
+        Model parameters (default :class:`ManipulatorParameters()`).
+    sigma_samples, seed
+        The ``n_s`` Latin hypercube points of ``sigma_omega1`` (paper: 100) and their
+        seed, the same points for every design (common random numbers).
+    uncertainty
+        ``"lumped"`` (D9) or ``"field"`` (D10): the inputs ``sigma_omega1`` varies.
+    sigma_method
+        ``"samples"`` (the paper's sample standard deviation) or ``"first-order"``
+        (``|grad_u omega_1|`` at the mean, cheap).
+
+    Returns
+    -------
+    Objectives
+        (K,) arrays in SI units: ``mass`` [kg], ``actuator_power`` [W] (peak of
+        ``tau phi'``), ``sigma_omega1`` [rad/s], ``static_tip_deflection`` [m] (under
+        ``limits.tip_force``), ``omega1``, ``omega2`` [rad/s] (hub ``params.hub.frequencies``),
+        ``residual_vibration`` [m] (``delta`` at the mean inputs over the D8 window),
+        the constraints ``h1 = y_t - limits.static_deflection`` [m] and ``h2 =
+        limits.min_frequency - omega1`` [rad/s] (``<= 0`` feasible), ``feasible`` and
+        ``within_bounds`` (Table 6).
+    """
     params = params or ManipulatorParameters()
     x = validate_designs(designs, params)
     system = build_system(x, params)
     md = modes(system.matrices, "free")
     response = linear_response(system, md)
-    w = md.omega_elastic
+    w = md.omega_elastic if params.hub.frequencies == "free" else modes(system.matrices, "clamped").omega_elastic
     t0, t1 = mv.window(params.manoeuvre)
     y_t = static_tip_deflection(x, params)
     h1 = y_t - params.limits.static_deflection

@@ -70,6 +70,10 @@ class Material(_Validated):
     density: float = 2700.0  #: rho [kg/m^3]
 
 
+#: hub conditions of the natural frequencies (D4)
+HUB_FREQUENCIES = ("free", "clamped")
+
+
 @dataclass(frozen=True)
 class Hub(_Validated):
     """Cylindrical hub: its inertia is design variable I_m1; radius r_m1 fixes its mass (D2)."""
@@ -78,6 +82,14 @@ class Hub(_Validated):
 
     inertia: float = 0.1  #: I_m1 [kg m^2] (Table 5 nominal; Table 6 bounds it for the design)
     radius: float = 0.01  #: r_m1 [m]
+    #: the hub of omega_1, omega_2, sigma_omega1 and h2 (D4): free (the hub coordinate of
+    #: Eq. 9 included; default) | clamped (a cantilever); the time response always has a free hub
+    frequencies: str = "free"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.frequencies not in HUB_FREQUENCIES:
+            raise ParameterError(f"Hub.frequencies must be one of {HUB_FREQUENCIES}, got {self.frequencies!r}")
 
 
 @dataclass(frozen=True)
@@ -193,6 +205,7 @@ class Uncertainty(_Validated):
     cov_tip_mass: float = 0.20  #: delta_mp [-]
     _ranges = {"cov_youngs_modulus": (0.0, 1.0), "cov_density": (0.0, 1.0), "cov_tip_mass": (0.0, 1.0),
                "correlation_length": (1e-6, 1e3)}
+    _zero_ok = ("cov_youngs_modulus", "cov_density", "cov_tip_mass")  # 0: that input is deterministic
     correlation_length: float = 0.25  #: l_cor [m]
     n_kl: int = 4  #: KL terms per field
     field_domain: str = "element"  #: element (paper's Omega_x = one element) | link
@@ -203,6 +216,9 @@ class Uncertainty(_Validated):
             raise ParameterError(f"Uncertainty.n_kl must be an integer in [1, 50], got {self.n_kl!r}")
         if self.field_domain not in ("element", "link"):
             raise ParameterError(f"Uncertainty.field_domain must be element or link, got {self.field_domain!r}")
+        if self.cov_youngs_modulus == self.cov_density == self.cov_tip_mass == 0.0:
+            raise ParameterError("Uncertainty: at least one cov must be > 0 (with none, nothing is uncertain and the "
+                                 "reliability is 0 or 1: compare the deterministic delta with limits.vibration)")
 
 
 @dataclass(frozen=True)
@@ -217,6 +233,14 @@ class ManipulatorParameters:
     damping: Damping = field(default_factory=Damping)
     limits: Limits = field(default_factory=Limits)
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            cls = f.default_factory  # type: ignore[misc]
+            if not isinstance(getattr(self, f.name), cls):
+                raise ParameterError(f"ManipulatorParameters.{f.name} must be a {cls.__name__}, got "
+                                     f"{type(getattr(self, f.name)).__name__} (ManipulatorParameters.from_dict "
+                                     f"takes nested mappings)")
 
     def with_design(self, design: "Design") -> "ManipulatorParameters":
         """These parameters with the hub inertia and section of ``design``."""
@@ -295,7 +319,7 @@ class Design:
         return within_bounds(self.to_array()[None])[0]
 
 
-#: [kg m^2] largest hub inertia taken as physical (Table 6's bounds: 1e-6 .. 1e-4)
+#: [kg m^2] largest hub inertia taken as physical (Table 6's bounds: 5e-6 .. 5e-5)
 MAX_HUB_INERTIA = 100.0
 #: [m] thinnest / narrowest section taken as physical
 MIN_SECTION = 1e-6

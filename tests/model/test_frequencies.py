@@ -65,3 +65,26 @@ def test_frf_equals_direct_solve_of_dynamic_stiffness():
         x = np.linalg.solve(mat.K[0] - wk**2 * mat.M[0], f)
         np.testing.assert_allclose(H["tip"][0, k].real, x[m.tip_index], rtol=1e-8)
         np.testing.assert_allclose(H["hub"][0, k].real, x[0], rtol=1e-8)
+
+
+def test_the_clamped_hub_option_reaches_the_objectives():
+    """D4's option: hub.frequencies = clamped gives f6/h2 of a cantilever with a tip mass,
+    against the exact frequency equation; the default stays the free hub."""
+    from dataclasses import replace
+
+    from flexrbo_ros.model.objectives import evaluate
+    from flexrbo_ros.model.parameters import ManipulatorParameters, ParameterError
+
+    P = ManipulatorParameters()
+    x = [2e-5, H, B]
+    clamped = replace(P, hub=replace(P.hub, frequencies="clamped"))
+    exact_c = exact_frequencies(2, L, EI, RHOA, tip_mass=P.tip.mass, clamped=True)
+    exact_f = exact_frequencies(2, L, EI, RHOA, tip_mass=P.tip.mass, hub_inertia=2e-5)
+    oc, of = evaluate(x, clamped), evaluate(x, P)
+    np.testing.assert_allclose([oc.omega1[0], oc.omega2[0]], exact_c, rtol=5e-3)
+    np.testing.assert_allclose([of.omega1[0], of.omega2[0]], exact_f, rtol=5e-3)
+    assert oc.h2[0] == pytest.approx(P.limits.min_frequency - oc.omega1[0])
+    assert 0 < oc.sigma_omega1[0] < of.sigma_omega1[0]  # the cantilever's omega_1 is lower, so is its spread
+    assert oc.residual_vibration[0] == of.residual_vibration[0]  # the time response keeps the free hub
+    with pytest.raises(ParameterError, match="Hub.frequencies"):
+        replace(P.hub, frequencies="pinned")
