@@ -1,4 +1,5 @@
-"""Numbers printed in the paper (../shared/paper/), for comparison and reproduction.
+"""Numbers printed in the paper ("Reliability-Based Optimization of Flexible Manipulators";
+../shared/paper/ beside the repository), for comparison and reproduction.
 
 Only data: the paper's designs and results, SI units. Nothing here is computed.
 """

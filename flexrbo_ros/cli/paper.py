@@ -125,7 +125,7 @@ def section_model(ctx: Context) -> str:
     w_free, w_clamp = [], []
     for n in ns:
         q = replace(p, link=replace(p.link, n_elements=n))
-        w_free.append(obj.natural_frequencies(x, q, n=2)[0])
+        w_free.append(obj.natural_frequencies(x, q, n=2, hub="free")[0])
         w_clamp.append(obj.natural_frequencies(x, q, n=2, hub="clamped")[0])
     w_free, w_clamp = np.array(w_free), np.array(w_clamp)
     fig, ax = plt.subplots(figsize=(5, 3.5))
@@ -141,15 +141,20 @@ def section_model(ctx: Context) -> str:
                      [(n, f"{a[0]:.3f}", f"{a[1]:.2f}", f"{c[0]:.3f}") for n, a, c in zip(ns, w_free, w_clamp)]))
     k4 = ns.index(p.link.n_elements) if p.link.n_elements in ns else 3
     rel = abs(w_free[k4, 0] - w_free[-1, 0]) / w_free[-1, 0]
-    md += ["", f"Converged for n >= 4 as in the paper: with {ns[k4]} elements omega_1 is within {rel:.1e} of the "
-           f"10-element value. omega_1 = {w_free[k4, 0]:.2f} rad/s and omega_2 = {w_free[k4, 1]:.2f} rad/s here against "
-           f"the paper's {PAPER_OMEGA[0]} and {PAPER_OMEGA[1]} rad/s.", ""]
+    rel1 = abs(w_free[0, 0] - w_free[-1, 0]) / w_free[-1, 0]
+    md += ["", f"With {ns[k4]} elements omega_1 is within {rel:.1e} of the 10-element value (the paper: converged "
+           f"for n >= 4). At this design, whose hub (0.1 kg m^2) is heavy, even {ns[0]} element is within {rel1:.1e}; "
+           f"designs inside Table 6's bounds converge more slowly (docs/model.md). omega_1 = {w_free[k4, 0]:.2f} rad/s "
+           f"and omega_2 = {w_free[k4, 1]:.2f} rad/s here against the paper's {PAPER_OMEGA[0]} and {PAPER_OMEGA[1]} "
+           f"rad/s.", ""]
     ctx.differences.append((
         "omega_1, omega_2 of the nominal design (Sect. 4.1)",
         f"{PAPER_OMEGA[0]} / {PAPER_OMEGA[1]} rad/s", f"{w_free[k4, 0]:.2f} / {w_free[k4, 1]:.2f} rad/s (clamped hub: {w_clamp[k4, 0]:.2f})",
-        "The printed mass matrix (Eq. 4) lost factors of the element length and has 13 l^2 for 13 l (D5); this model "
-        "derives the element matrices from Eq. 3 and takes omega_1 with the hub free (D4). The paper's 69.06 rad/s lies "
-        "between the free-hub and the clamped-hub values, so its hub/tip treatment differs in a way the text does not state."))
+        f"Not explained. The FE values are those of the exact frequency equation of this hub + beam + tip mass to "
+        f"within 0.06 % (docs/model.md), and the element matrices come from Eq. 3 (the printed Eq. 4 lost factors, "
+        f"D5). The paper's ratio omega_2 / omega_1 = {PAPER_OMEGA[1] / PAPER_OMEGA[0]:.2f} is near the clamped hub's "
+        f"({w_clamp[k4, 1] / w_clamp[k4, 0]:.2f}), not the free hub's ({w_free[k4, 1] / w_free[k4, 0]:.2f}), but no hub "
+        f"condition, hub inertia or section formula gives both printed values."))
     # (b, c) torque and tip response, linear exact and nonlinear (Eq. 9)
     t0, t1 = mv.window(p.manoeuvre)
     t = np.linspace(0.0, t1, 3001)
@@ -249,7 +254,7 @@ def section_mcs(ctx: Context) -> str:
     p = ctx.params
     x = p.design.to_array()[None]
     um = UncertaintyModel(p, "field")
-    n_max = 200 if ctx.quick else 400
+    n_max = 400  # both scales: the criterion below is relative to the largest n_s (cheap: FRFs only)
     u = standard_normal_samples(n_max, um.dim, seed=0)
     wg = np.linspace(5.0, 900.0, 900)
     nominal = build_system(x, p)
@@ -282,11 +287,13 @@ def section_mcs(ctx: Context) -> str:
           f"The median RMS stays within {tol:.0%} of its {ns[-1]}-sample value from n_s = {conv} on (at n_s = 100 it is "
           f"{abs(med[ns == 100][0] - ref) / ref:.1%} off); the paper reports convergence for n_s >= 80 and uses n_s = 100. "
           "The RMS converges to the spread of the amplitude, not to zero.", ""]
-    # Fig. 7: envelopes over n_s = 100 samples
+    # Fig. 7: envelopes over the paper's n_s = 100 samples, a Latin hypercube of its own (the
+    # first 100 points of Fig. 6's larger hypercube are not one)
     n_s = 100
     t0, t1 = mv.window(p.manoeuvre)
     t = np.linspace(0.0, t1, 1501)
-    sys100 = build_system(np.repeat(x, n_s, 0), p, u[:n_s], "field")
+    sys100 = build_system(np.repeat(x, n_s, 0), p, standard_normal_samples(n_s, um.dim, seed=0), "field")
+    H100 = np.abs(frf(sys100.matrices, wg)["tip"])
     uu = linear_response(sys100).evaluate(t)["u"]
     u_nom = linear_response(nominal).evaluate(t)["u"][0]
     fig, axs = plt.subplots(1, 2, figsize=(10, 3.5))
@@ -294,7 +301,7 @@ def section_mcs(ctx: Context) -> str:
     axs[0].plot(t, 1e3 * u_nom, lw=0.8, label="nominal")
     axs[0].set_xlabel("t [s]")
     axs[0].set_ylabel("tip deflection [mm]")
-    axs[1].fill_between(wg, H[:n_s].min(0), H[:n_s].max(0), alpha=0.3, label="envelope")
+    axs[1].fill_between(wg, H100.min(0), H100.max(0), alpha=0.3, label="envelope")
     axs[1].semilogy(wg, H0, lw=0.8, label="nominal")
     axs[1].set_xlabel(r"$\omega$ [rad/s]")
     axs[1].set_ylabel(r"$|H_{tip}|$ [m/(N m)]")
@@ -567,8 +574,8 @@ def run(args: argparse.Namespace) -> int:
             continue
         _note(f"section {name} done in {time.perf_counter() - t:.1f} s")
     head = ["# flexrbo_ros: the paper's numerical results from this model", "",
-            "Reference: *Reliability-based optimization of flexible manipulators* (the paper in ../shared/paper/). "
-            "Where the paper is ambiguous this model follows ../shared/notes/model-decisions.md (D1-D10).", "",
+            "Reference: *Reliability-based optimization of flexible manipulators* (../shared/paper/ beside the repository). "
+            "Where the paper is ambiguous this model follows the decisions D1-D10 of docs/decisions.md in the repository.", "",
             f"Scale: {'quick (reduced)' if ctx.quick else 'paper'}; optimiser population {ctx.population} x "
             f"{ctx.generations} generations, seed {ctx.seed}; Table 2 MCS {ctx.mcs_samples} samples per design. "
             f"Generated in {time.perf_counter() - t_all:.0f} s.", ""]

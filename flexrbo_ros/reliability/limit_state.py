@@ -13,52 +13,12 @@ stacked samples of all K designs) is ONE call of the model, which vectorises ove
 and chunks internally. That is what makes a population of 45 designs cheap to assess.
 
 Defaults for FORM on this limit state (:data:`FORM_DEFAULTS`) differ from the generic
-ones because ``delta`` is a maximum over time found by a peak search: it is accurate to
-about ``1e-4`` relative rather than to round-off (a row's value does not depend on the
-other rows of its call: the search grid follows the row's own first frequency), and has
-kinks where the accelerating and braking peaks swap. So: central differences with a step of ``0.1`` in standard-normal
-units (``delta`` changes by about 0.5 % over it, far above that noise, while steps much
-longer straddle the kinks; measured over 40 designs, steps of 0.02 to 0.25 give the same
-reliabilities, 0.1 converges most often); the limit-state tolerance ``5e-4 * delta_u``,
-about the noise level of ``delta`` (so ``beta`` is uncertain by about 0.01)
-(``g_scale = delta_u``: ``G(0)`` is close to zero for designs near 50 % reliability);
-``stationarity_tol = 3e-3``: ``1 - cos`` of the angle between ``u`` and the gradient,
-so the relative error of ``|beta|`` is about that much; many design points lie on a kink
-(two peaks of ``delta`` in time swap there), where the one-sided gradients differ and the
-misalignment does not fall much below ``1e-3`` however long one iterates: with ``1e-3``,
-10 of 45 random designs stalled there after 2-4 more iterations, while ``3e-3`` converges
-31 of them (12 of the others lie beyond ``beta_max``) and changes no
-reliability by more than ``7e-4``; ``step_tol = 1e-3``; ``beta_max = 7`` (beyond it ``R`` is 0 or 1 to within ``1.3e-12``, far below what any
-sampling check resolves; with 8, thin designs of the optimiser's populations whose
-``beta`` is about -6.5 to -7.3 wandered among kinks for 10-19 iterations, up to 242 model
-runs and 49 rounds, before failing anyway, and one such design sets the number of rounds of
-its whole batch); and
-``speculative = True``: a call of the model costs about 1 ms whatever its size plus
-about 0.05 ms per row, so a round saved is worth some 20 rows; the stencil therefore goes
-with each trial point near the limit state, which removes a round per iteration, and the
-later backtracking trials of a line search (all of them when polishing on the limit
-state, where full steps are mostly rejected) share one call. Off the limit state and up
-to the second trial the iterates are those of ``speculative=False`` (a row's value does
-not depend on its call); on Table 2's designs the median number of model runs stays 22
-and the calls drop from 69 to 52 (45 random designs: 290 to 221 calls, median runs 22;
-the 16 half-populations of ``bench/bench_ros.py``: the rounds, set by each batch's slowest
-design, from 202 to 175); and ``projection = True``.
-
-Why ``projection``. Near a kink the last iterations zig-zag along the surface, with ``beta``
-already settled, while the HL-RF steps are shortened and ``|g|`` falls only slowly. In the
-360 designs of bench_ros's 8 recorded II-d populations, 8 such designs ended with a failed
-line search. The projection steps onto the surface along the gradient once the iterate
-is stationary (see :func:`flexrbo_ros.reliability.form`). Measured:
-- On those 360 designs, line-search failures fall from 8 to 2 and converged designs rise
-  from 297 to 303. The rounds per population (set by its slowest design) fall from 100
-  to 87 in sum and from 16 to 14 at most.
-- Held out, on two II-d runs (seeds 2 and 3, 30 generations, 2,633 FORMs) the rounds fall
-  from 383 to 361 and from 409 to 321, with 37 more designs converged. The worst
-  generation of seed 3 goes from 38 rounds to 14.
-- On 5 sets of 45 random designs the rounds go from 10/13/15/38/15 to 9/12/9/13/13, with
-  more designs converged in 4 sets; Table 2 is unchanged.
-- R moves by at most 9.4e-4. On the 16 designs that moved most, a derivative-free
-  minimum-distance search puts the new beta nearer in 11.
+ones because ``delta`` is a maximum over time found by a peak search: accurate to about
+``1e-4`` relative rather than to round-off, and with kinks where the accelerating and
+braking peaks swap. Central differences with a step of 0.1, a limit-state tolerance of
+``5e-4 delta_u``, ``stationarity_tol = 3e-3``, ``step_tol = 1e-3``, ``beta_max = 7``,
+speculative rounds and the projection step; docs/reliability.md gives each choice with
+what was measured.
 """
 
 from __future__ import annotations
