@@ -354,13 +354,15 @@ def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, sample
         failed = bad | (vals < 0.0)
         failures = int(np.count_nonzero(failed))
         counted = failed if targets[k] == "failure" else ~failed
-        terms = np.where(counted, np.exp(0.5 * float(c @ c) - v @ c), 0.0)
+        log_w = 0.5 * float(c @ c) - v @ c
+        terms = np.where(counted, np.exp(log_w), 0.0)
         p = float(terms.mean())
         se = float(terms.std(ddof=1)) / math.sqrt(samples)
         hits = int(np.count_nonzero(counted))
-        if hits:
+        if hits and p > 0.0:
             lo, hi = max(0.0, p - Z95 * se), min(1.0, p + Z95 * se)
-        else:  # no sample in the domain: the estimate 0 says nothing, nor does a zero-width interval
+        else:  # no sample in the domain, or all their weights underflow: the estimate 0 says
+            # nothing, nor does a zero-width interval
             lo, hi = math.nan, math.nan
         ps = ps_ci = None
         if targets[k] == "failure":
@@ -369,13 +371,19 @@ def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, sample
             pf, ci = 1.0 - p, (1.0 - hi, 1.0 - lo)
             ps, ps_ci = p, (lo, hi)
         cov = se / p if p > 0 else math.inf
-        what = (f"{targets[k]} probability estimated with coefficient of variation {cov:.3g}" if hits else
-                f"no sample fell in the {targets[k]} domain, so the estimate {p:g} and its interval carry no "
-                f"information (more samples, or a centre nearer the design point); not converged")
+        if not hits:
+            what = (f"no sample fell in the {targets[k]} domain, so the estimate {p:g} and its interval carry no "
+                    f"information (more samples, or a centre nearer the design point); not converged")
+        elif p == 0.0:  # |center| so large that every weight underflows
+            what = (f"the weights of all {hits} samples in the {targets[k]} domain underflow to 0 (largest "
+                    f"log-weight {float(np.max(log_w[counted])):.4g}): the probability is below the smallest "
+                    f"double; not converged")
+        else:
+            what = f"{targets[k]} probability estimated with coefficient of variation {cov:.3g}"
         return _sampling_result(
             pf=pf, se=se, ci=ci, ci_method="normal", design_point=_most_probable(v, failed),
             n=samples, failures=failures, calls=calls, nonfinite=int(np.count_nonzero(bad)),
-            method="is", seed=seeds[k], ps=ps, ps_ci=ps_ci, informative=hits > 0,
+            method="is", seed=seeds[k], ps=ps, ps_ci=ps_ci, informative=hits > 0 and p > 0.0,
             few="" if hits >= IS_MIN_HITS else (f"only {hits} sample(s) in the {targets[k]} domain (fewer than "
                                                 f"{IS_MIN_HITS}), too few to trust their variance"),
             message=f"is: {failures} failures in {samples} samples, {what}", cov=cov, max_cov=max_cov,

@@ -143,3 +143,21 @@ def test_parameter_groups_must_have_their_type():
 def test_optimise_checks_its_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         optimise("I-a", **kwargs)
+
+
+def test_importance_sampling_says_when_its_weights_underflow():
+    """P_f = Phi(-100) is below the smallest double: every hit's weight underflows, so the
+    estimate 0 carries no information (it said "2000 failures ... (more samples)")."""
+    r = importance_sampling(lambda u: 100.0 - u[:, 0], 3, [100.0, 0.0, 0.0], 2000)
+    assert r.failure_probability == 0.0 and not r.converged and r.status == 4
+    assert all(np.isnan(r.ci95)) and "underflow" in r.message and "more samples" not in r.message
+
+
+def test_the_model_package_exports_its_entry_points():
+    import flexrbo_ros.model as m
+    from flexrbo_ros.model import ManipulatorParameters as MP, evaluate, tip_vibration as tv
+
+    assert MP is ManipulatorParameters and tv is tip_vibration
+    assert m.objectives.evaluate is evaluate and "tip_vibration" in dir(m)
+    with pytest.raises(AttributeError):
+        m.no_such_name
