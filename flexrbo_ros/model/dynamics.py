@@ -16,7 +16,7 @@ from . import parallel
 from .fem import Matrices, assemble
 from .linear_response import LinearResponse
 from .modal import Modes, modal_damping_ratios, modes
-from .parameters import ManipulatorParameters, ParameterError, validate_designs
+from .parameters import ManipulatorParameters, ParameterError, resolve_params, validate_designs
 from .uncertainty import Properties, UncertaintyModel
 
 FIDELITIES = ("linear", "nonlinear")
@@ -76,8 +76,9 @@ def model_options(fidelity: str) -> tuple[str, ...]:
 
 
 def check_model_options(fidelity: str, options) -> None:
-    """One ParameterError naming the options ``tip_vibration`` does not take."""
-    known = model_options(fidelity)
+    """One ParameterError naming the options ``tip_vibration`` does not take (its own
+    ``chunk`` and ``threads``, and those of :func:`model_options`)."""
+    known = ("chunk", "threads", *model_options(fidelity))
     unknown = sorted(set(options) - set(known))
     if unknown:
         raise ParameterError(f"unknown {fidelity} model option{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} "
@@ -107,9 +108,7 @@ def tip_vibration(
     threads never change a value.
     """
     check_model_options(fidelity, options)
-    params = ManipulatorParameters() if params is None else params
-    if not isinstance(params, ManipulatorParameters):
-        raise ParameterError(f"params must be ManipulatorParameters, got {type(params).__name__}")
+    params = resolve_params(params)
     threads = parallel.default_threads() if threads is None else threads
     designs = validate_designs(designs, params)
     N = designs.shape[0] if u is None else max(designs.shape[0], np.shape(u)[0])

@@ -24,7 +24,7 @@ import numpy as np
 from . import manoeuvre as mv
 from .dynamics import build_system, linear_response
 from .modal import modes
-from .parameters import ManipulatorParameters, ParameterError, validate_designs, within_bounds
+from .parameters import ManipulatorParameters, ParameterError, resolve_params, validate_designs, within_bounds
 from .section import area, second_moment
 from .uncertainty import UncertaintyModel, standard_normal_samples
 
@@ -64,8 +64,9 @@ class Objectives:
         return [self.record(k) for k in range(len(self.mass))]
 
 
-def mass(designs, params: ManipulatorParameters) -> np.ndarray:
+def mass(designs, params: ManipulatorParameters | None = None) -> np.ndarray:
     """f2, D2: link + hub (solid cylinder of radius r_m1) + tip mass [kg], (K,)."""
+    params = resolve_params(params)
     I_m, h, b = validate_designs(designs, params).T
     return (
         params.material.density * params.link.length * area(h, b)
@@ -74,23 +75,27 @@ def mass(designs, params: ManipulatorParameters) -> np.ndarray:
     )
 
 
-def static_tip_deflection(designs, params: ManipulatorParameters) -> np.ndarray:
+def static_tip_deflection(designs, params: ManipulatorParameters | None = None) -> np.ndarray:
     """f5, D3: cantilever tip deflection under f_t, ``f_t L^3 / (3 E I)`` [m], (K,)."""
+    params = resolve_params(params)
     _, h, b = validate_designs(designs, params).T
     ei = params.material.youngs_modulus * second_moment(h, b, params.link.section)
     return params.limits.tip_force * params.link.length**3 / (3.0 * ei)
 
 
-def natural_frequencies(designs, params: ManipulatorParameters, u=None, *, uncertainty="lumped", hub=None, n=2):
+def natural_frequencies(designs, params: ManipulatorParameters | None = None, u=None, *, uncertainty="lumped",
+                        hub=None, n=2):
     """The first ``n`` non-zero natural frequencies [rad/s], (K, n) (D4), with the hub
     ``hub`` ("free" or "clamped"; default ``params.hub.frequencies``)."""
+    params = resolve_params(params)
     system = build_system(validate_designs(designs, params), params, u, uncertainty)
     md = modes(system.matrices, params.hub.frequencies if hub is None else hub)
     return md.omega_elastic[:, :n]
 
 
-def actuator_power(designs, params: ManipulatorParameters, system=None, response=None) -> np.ndarray:
+def actuator_power(designs, params: ManipulatorParameters | None = None, system=None, response=None) -> np.ndarray:
     """f1: ``max_t tau(t) phi_dot(t)`` [W] over the slew, nominal linear model, (K,)."""
+    params = resolve_params(params)
     system = system or build_system(validate_designs(designs, params), params)
     response = response or linear_response(system)
     man = params.manoeuvre
@@ -101,7 +106,7 @@ def actuator_power(designs, params: ManipulatorParameters, system=None, response
 
 def sigma_omega1(
     designs,
-    params: ManipulatorParameters,
+    params: ManipulatorParameters | None = None,
     *,
     n_samples: int = 100,
     seed: int = 0,
@@ -113,6 +118,7 @@ def sigma_omega1(
     ``samples``: sample standard deviation (ddof=1) over ``n_samples`` LHS points, the
     same points for every design. ``first-order``: ``|grad_u omega_1|`` at u = 0 by
     central differences (exact for a linear response, cheap)."""
+    params = resolve_params(params)
     if method not in SIGMA_METHODS:
         raise ParameterError(f"sigma method must be one of {SIGMA_METHODS}, got {method!r}")
     x = validate_designs(designs, params)
@@ -169,7 +175,7 @@ def evaluate(
         limits.min_frequency - omega1`` [rad/s] (``<= 0`` feasible), ``feasible`` and
         ``within_bounds`` (Table 6).
     """
-    params = params or ManipulatorParameters()
+    params = resolve_params(params)
     x = validate_designs(designs, params)
     system = build_system(x, params)
     md = modes(system.matrices, "free")

@@ -325,6 +325,16 @@ MAX_HUB_INERTIA = 100.0
 MIN_SECTION = 1e-6
 
 
+def resolve_params(params: Any) -> "ManipulatorParameters":
+    """``params``, or the defaults for None; anything else is one ParameterError."""
+    if params is None:
+        return ManipulatorParameters()
+    if not isinstance(params, ManipulatorParameters):
+        raise ParameterError(f"params must be ManipulatorParameters (or None for the defaults), got "
+                             f"{type(params).__name__}")
+    return params
+
+
 def validate_designs(designs: Any, params: "ManipulatorParameters | None" = None) -> np.ndarray:
     """Check a (K, 3) array of designs, else :class:`ParameterError`: finite and positive,
     and with ``params`` also physical for that link: ``I_m1 <= MAX_HUB_INERTIA``,

@@ -270,6 +270,22 @@ def _set_generations(state: dict, key: dict, generations: int, ckpt: Path) -> No
         state["history"] = [replace(h, generations=generations) for h in state["history"]]
 
 
+def _with_defaults(key: dict) -> dict:
+    """A checkpoint's run key with the settings added since it was written at their
+    defaults (e.g. ``parameters.hub.frequencies``), so that an older checkpoint of the
+    same run still matches."""
+    out = dict(key)
+    for group, build in (("parameters", ManipulatorParameters.from_dict),
+                         ("optimiser", lambda d: OptimiserSettings(**d)),
+                         ("evaluation", lambda d: EvaluationSettings(**d))):
+        if isinstance(key.get(group), dict):
+            try:
+                out[group] = build(key[group]).to_dict()
+            except (TypeError, ValueError):  # not one of ours: compared as it is
+                pass
+    return out
+
+
 def _key_difference(a: dict, b: dict) -> list[str]:
     out = []
     for group in sorted(set(a) | set(b)):
@@ -452,7 +468,7 @@ def optimise(
         if resume_generations:  # continue the run as it was started, not to the default total
             settings = replace(settings, generations=int(state["key"]["optimiser"]["generations"]))
             key = _run_key(spec, settings, evaluation, params)
-        diff = [d for d in _key_difference(state["key"], key) if d != "optimiser.generations"]
+        diff = [d for d in _key_difference(_with_defaults(state["key"]), key) if d != "optimiser.generations"]
         if diff:
             raise CheckpointError(f"checkpoint {ckpt} belongs to a different run (differs in {', '.join(diff)})")
         _set_generations(state, key, settings.generations, ckpt)

@@ -524,19 +524,18 @@ def _options(method: str, tol: float, stationarity_tol: float, max_iterations: i
         raise ValueError(f"method must be 'hlrf' or 'ihlrf', not {method!r}")
     if fd_scheme not in ("forward", "central"):
         raise ValueError(f"fd_scheme must be 'forward' or 'central', not {fd_scheme!r}")
-    if not (tol > 0 and stationarity_tol > 0 and fd_step > 0):
-        raise ValueError("tol, stationarity_tol and fd_step must be positive")
-    if int(max_iterations) < 1:
-        raise ValueError("max_iterations must be >= 1")
-    if max_evaluations is not None and int(max_evaluations) < 0:
-        raise ValueError("max_evaluations must be >= 0 or None")
-    if int(line_search_points) < 1:
-        raise ValueError("line_search_points must be >= 1")
-    if beta_max is not None and not (beta_max > 0):
+    for name, value in (("tol", tol), ("stationarity_tol", stationarity_tol), ("fd_step", fd_step)):
+        if not (_real(name, value) > 0 and math.isfinite(value)):
+            raise ValueError(f"{name} must be positive and finite, not {value!r}")
+    max_iterations = count("max_iterations", max_iterations, 1)
+    if max_evaluations is not None:
+        max_evaluations = count("max_evaluations", max_evaluations, 0)
+    line_search_points = count("line_search_points", line_search_points, 1)
+    if beta_max is not None and not (_real("beta_max", beta_max) > 0):
         raise ValueError(f"beta_max must be positive or None, not {beta_max!r}")
-    if not (step_tol >= 0):
+    if not (_real("step_tol", step_tol) >= 0):
         raise ValueError(f"step_tol must be >= 0, not {step_tol!r}")
-    if g_scale is not None and not (math.isfinite(g_scale) and g_scale > 0):
+    if g_scale is not None and not (math.isfinite(_real("g_scale", g_scale)) and g_scale > 0):
         raise ValueError(f"g_scale must be positive and finite or None, not {g_scale!r}")
     return _Options(method, float(tol), float(stationarity_tol), int(max_iterations),
                     None if max_evaluations is None else int(max_evaluations),
@@ -546,9 +545,18 @@ def _options(method: str, tol: float, stationarity_tol: float, max_iterations: i
                     bool(projection))
 
 
+def _real(name: str, value: Any) -> float:
+    """``value`` as a float; a bool, a string or anything else not a real number is one
+    ValueError naming the option."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, not {value!r}")
+    return float(value)
+
+
 def _starts(u0: np.ndarray, multistart: int, scale: float, seed) -> np.ndarray:
-    if multistart < 0:
-        raise ValueError("multistart must be >= 0")
+    multistart = count("multistart", multistart, 0)
+    if multistart and not (math.isfinite(_real("multistart_scale", scale)) and scale > 0):
+        raise ValueError(f"multistart_scale must be positive and finite, not {scale!r}")
     if multistart == 0:
         return u0[None, :]
     rng = generator(seed)
@@ -646,7 +654,7 @@ def form_batch(
         seeds = [seed] * K
     seeds = [check_seed(v) for v in seeds]
 
-    problems = [_run_problem(_starts(U0[k].copy(), int(multistart), float(multistart_scale), seeds[k]), opt)
+    problems = [_run_problem(_starts(U0[k].copy(), multistart, multistart_scale, seeds[k]), opt)
                 for k in range(K)]
     results: list[FormResult | None] = [None] * K
     pending: dict[int, np.ndarray] = {}

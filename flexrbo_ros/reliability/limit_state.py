@@ -121,7 +121,7 @@ class ManipulatorLimitState:
                 raise ValueError(f"k_index is required with K={self.K} designs")
             k_index = np.zeros(len(u), dtype=int)
         k_index = np.asarray(k_index)
-        if k_index.dtype.kind not in "iu":
+        if k_index.dtype.kind not in "iu" and k_index.size:  # an empty list is float64 to numpy
             raise ValueError(f"k_index must hold integer design indices, got dtype {k_index.dtype}")
         k_index = k_index.astype(int, copy=False).reshape(-1)
         if k_index.shape != (len(u),):
@@ -244,6 +244,8 @@ def design_reliability(
         raise ValueError("the FORM variant is given as form_method ('ihlrf' or 'hlrf')")
     check_options({("method" if k == "form_method" else k): v for k, v in form_options.items()},
                   "design_reliability", renamed={"method": "form_method"})
+    if form_options.get("form_method", "ihlrf") not in ("ihlrf", "hlrf"):
+        raise ValueError(f"form_method must be 'ihlrf' or 'hlrf', not {form_options['form_method']!r}")
     opts = dict(FORM_DEFAULTS)
     if "form_method" in form_options:
         form_options["method"] = form_options.pop("form_method")

@@ -355,10 +355,15 @@ def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, sample
         failures = int(np.count_nonzero(failed))
         counted = failed if targets[k] == "failure" else ~failed
         log_w = 0.5 * float(c @ c) - v @ c
-        terms = np.where(counted, np.exp(log_w), 0.0)
-        p = float(terms.mean())
-        se = float(terms.std(ddof=1)) / math.sqrt(samples)
         hits = int(np.count_nonzero(counted))
+        # the weights relative to the largest one, so that their spread does not underflow
+        # where the estimate itself does not (|center| of about 20 to 38: w^2 < 1e-308)
+        top = float(np.max(log_w[counted])) if hits else 0.0
+        scaled = np.where(counted, np.exp(log_w - top), 0.0)
+        mean_s, std_s = float(scaled.mean()), float(scaled.std(ddof=1))
+        with np.errstate(over="ignore", under="ignore", divide="ignore"):
+            p = float(np.exp(np.log(mean_s) + top)) if mean_s > 0 else 0.0
+            se = float(np.exp(np.log(std_s) + top)) / math.sqrt(samples) if std_s > 0 else 0.0
         if hits and p > 0.0:
             lo, hi = max(0.0, p - Z95 * se), min(1.0, p + Z95 * se)
         else:  # no sample in the domain, or all their weights underflow: the estimate 0 says
@@ -370,7 +375,7 @@ def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, sample
         else:
             pf, ci = 1.0 - p, (1.0 - hi, 1.0 - lo)
             ps, ps_ci = p, (lo, hi)
-        cov = se / p if p > 0 else math.inf
+        cov = std_s / (mean_s * math.sqrt(samples)) if p > 0 else math.inf
         if not hits:
             what = (f"no sample fell in the {targets[k]} domain, so the estimate {p:g} and its interval carry no "
                     f"information (more samples, or a centre nearer the design point); not converged")

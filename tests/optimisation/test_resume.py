@@ -284,3 +284,24 @@ def test_a_key_others_can_read_or_that_cannot_be_made_is_one_clear_error(tmp_pat
     with pytest.raises(CheckpointError, match="checkpoint key .*FLEXRBO_CHECKPOINT_KEY"):
         optimise("I-b", settings=s, checkpoint=tmp_path / "b.pkl", progress=seen.append)
     assert seen == []  # refused before the first generation, not after it
+
+
+def test_a_checkpoint_written_before_a_parameter_was_added_still_resumes(tmp_path, monkeypatch):
+    """A key without hub.frequencies (checkpoints written before that option) counts as
+    the default (free): the run resumes and ends as an uninterrupted one."""
+    from flexrbo_ros.optimisation import driver
+
+    s = OptimiserSettings(population=10, generations=3, seed=4)
+    full = optimise("I-c", settings=s)
+    new_key = driver._run_key
+
+    def old_key(*args):
+        key = new_key(*args)
+        del key["parameters"]["hub"]["frequencies"]
+        return key
+
+    monkeypatch.setattr(driver, "_run_key", old_key)  # the run key as the older code wrote it
+    progress, cancel = _stop_after(1)
+    optimise("I-c", settings=s, checkpoint=tmp_path / "ck.pkl", progress=progress, cancel=cancel)
+    monkeypatch.setattr(driver, "_run_key", new_key)
+    _same(full, optimise("I-c", settings=s, checkpoint=tmp_path / "ck.pkl", resume=True))

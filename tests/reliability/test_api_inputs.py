@@ -110,6 +110,27 @@ def test_the_model_entry_points_check_their_input(call, match):
     one_line(exc)
 
 
+def test_tip_vibrations_own_options_pass_through_the_limit_state():
+    one = design_reliability(D)[0]
+    for opts in ({"threads": 1}, {"chunk": 64}, {"points_per_period": 8.0}):
+        assert design_reliability(D, model_options=opts)[0].reliability == one.reliability
+
+
+@pytest.mark.parametrize("name", ["evaluate", "natural_frequencies", "sigma_omega1", "mass", "static_tip_deflection",
+                                  "actuator_power"])
+def test_the_objectives_default_and_check_their_parameters(name):
+    from flexrbo_ros.model import objectives
+
+    fn = getattr(objectives, name)
+    with pytest.raises(ParameterError, match="params must be ManipulatorParameters") as exc:
+        fn([D], {"hub": {}})
+    one_line(exc)
+    a, b = fn([D], None), fn([D], ManipulatorParameters())
+    if name == "evaluate":
+        a, b = a.omega1, b.omega1
+    np.testing.assert_array_equal(a, b)
+
+
 def test_tip_vibration_defaults_its_parameters():
     assert tip_vibration(D, None)[0] == tip_vibration(D, ManipulatorParameters())[0]
 
@@ -161,3 +182,36 @@ def test_the_model_package_exports_its_entry_points():
     assert m.objectives.evaluate is evaluate and "tip_vibration" in dir(m)
     with pytest.raises(AttributeError):
         m.no_such_name
+
+
+def test_importance_sampling_spread_does_not_underflow_before_its_estimate():
+    """At |center| = 30 the squared weights underflow (w^2 < 1e-308) while P_f = 4.9e-198
+    does not: the interval had zero width and the estimate said converged."""
+    r = importance_sampling(lambda u: 30.0 - u[:, 0], 2, [30.0, 0.0], 1000, seed=0)
+    assert 0 < r.ci95[0] < r.failure_probability < r.ci95[1]
+    assert 0.1 < r.coefficient_of_variation < 1 and not r.converged and r.status == 5
+
+
+@pytest.mark.parametrize("options, match", [
+    ({"max_evaluations": 2.5}, "max_evaluations must be an integer"),
+    ({"max_evaluations": "5"}, "max_evaluations must be an integer"),
+    ({"multistart": 1.5}, "multistart must be an integer"),
+    ({"max_iterations": True}, "max_iterations must be an integer"),
+    ({"fd_step": "a"}, "fd_step must be a number"),
+    ({"tol": float("nan")}, "tol must be positive and finite"),
+    ({"multistart": 2, "multistart_scale": -1.0}, "multistart_scale must be positive"),
+])
+def test_form_options_are_checked_not_truncated(options, match):
+    with pytest.raises(ValueError, match=match) as exc:
+        form(linear, 2, **options)
+    one_line(exc)
+
+
+def test_design_reliability_names_form_method():
+    with pytest.raises(ValueError, match="form_method must be 'ihlrf' or 'hlrf'"):
+        design_reliability(D, form_method="x")
+    assert design_reliability(D, form_method="hlrf")[0].method == "hlrf"
+
+
+def test_an_empty_call_of_the_limit_state_is_empty():
+    assert ManipulatorLimitState([D, D]).delta(np.empty((0, 3)), []).shape == (0,)
