@@ -6,6 +6,7 @@ model. One call handles many designs and many uncertain-input samples at once: r
 
 from __future__ import annotations
 
+import functools
 import inspect
 from dataclasses import dataclass
 
@@ -64,6 +65,7 @@ def _keyword_options(fn, skip: tuple[str, ...]) -> tuple[str, ...]:
                  if p.kind is p.KEYWORD_ONLY and n not in skip)
 
 
+@functools.lru_cache(maxsize=None)
 def model_options(fidelity: str) -> tuple[str, ...]:
     """Names of the ``options`` of :func:`tip_vibration` for a fidelity: the peak search's
     (:meth:`LinearResponse.peak_abs_tip`) or the integrator's (``integrate``)."""
