@@ -85,8 +85,12 @@ def static_tip_deflection(designs, params: ManipulatorParameters | None = None) 
 
 def natural_frequencies(designs, params: ManipulatorParameters | None = None, u=None, *, uncertainty="lumped",
                         hub=None, n=2):
-    """The first ``n`` non-zero natural frequencies [rad/s], (K, n) (D4), with the hub
-    ``hub`` ("free" or "clamped"; default ``params.hub.frequencies``)."""
+    """The first ``n`` non-zero natural frequencies [rad/s], (N, n) (D4), with the hub
+    ``hub`` ("free" or "clamped"; default ``params.hub.frequencies``).
+
+    ``designs`` (K, 3) and ``u`` (N, dim) standard-normal inputs of ``uncertainty`` (None:
+    the mean inputs) go row with row; one design (``(3,)`` or ``(1, 3)``) is broadcast
+    against N rows of ``u``."""
     params = resolve_params(params)
     system = build_system(validate_designs(designs, params), params, u, uncertainty)
     md = modes(system.matrices, params.hub.frequencies if hub is None else hub)

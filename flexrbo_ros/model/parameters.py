@@ -223,7 +223,11 @@ class Uncertainty(_Validated):
 
 @dataclass(frozen=True)
 class ManipulatorParameters:
-    """Everything that defines the model apart from the design x_d."""
+    """Everything that defines the model apart from the design x_d.
+
+    Groups and their fields (SI units; change one with ``params.override({"group.name":
+    value})``, ``--set group.name=value`` in the CLI, or ``from_dict`` of a nested
+    mapping) are listed below, with their defaults."""
 
     material: Material = field(default_factory=Material)
     link: Link = field(default_factory=Link)
@@ -366,3 +370,28 @@ def within_bounds(designs: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
     """(K,) bool: rows of ``designs`` inside Table 6's bounds (with a relative tolerance)."""
     x = np.atleast_2d(designs)
     return np.all((x >= DESIGN_LOWER * (1 - rtol)) & (x <= DESIGN_UPPER * (1 + rtol)), axis=1)
+
+
+def _group_doc(cls, source: str) -> str:
+    """``name = default  (comment)`` per field of a parameter group, the comments read
+    from the class body in this module's ``source``."""
+    import re
+
+    body = re.search(rf"^class {cls.__name__}\b.*?(?=^\S)", source + "\n@", re.M | re.S)
+    comments = dict(re.findall(r"^\s+(\w+): [^=\n]+= .*?#: (.*)$", body.group(0) if body else "", re.M))
+    default = cls()
+    return "\n".join(f"        {f.name} = {getattr(default, f.name)!r}" + (f"  ({comments[f.name]})" if f.name in comments else "")
+                     for f in fields(cls) if not f.name.startswith("_"))
+
+
+def _parameters_doc() -> str:
+    try:
+        with open(__file__, encoding="utf-8") as fh:
+            source = fh.read()
+    except OSError:  # no source (a frozen application): names and defaults only
+        source = ""
+    return "\n".join(f"    {f.name} ({f.default_factory.__name__}):\n{_group_doc(f.default_factory, source)}"  # type: ignore[misc]
+                     for f in fields(ManipulatorParameters))
+
+
+ManipulatorParameters.__doc__ += "\n\n" + _parameters_doc()

@@ -218,10 +218,32 @@ class OptimisationResult:
 
     @property
     def feasible(self) -> bool:
+        """Every final solution satisfies every constraint."""
         return bool(len(self.CV)) and bool(np.all(self.CV <= 0))
 
     @property
+    def success(self) -> bool:
+        """The run went to its last generation and found feasible solutions (as
+        ``scipy.optimize.OptimizeResult.success``)."""
+        return self.status == "completed" and self.feasible
+
+    @property
+    def message(self) -> str:
+        """One line: how the run ended."""
+        n = len(self.solutions)
+        return (f"{self.status} after {self.history[-1].generation if self.history else 0} generations "
+                f"({self.evaluations} designs evaluated): {n} solution{'s' if n != 1 else ''}, "
+                f"{'all feasible' if self.feasible else 'not all feasible (the least infeasible kept)'}")
+
+    @property
+    def objectives(self) -> np.ndarray:
+        """(n, M) the final solutions' objective values, natural signs and SI units (the
+        problem's ``objectives`` order; ``F`` is pymoo's, maximised ones negated)."""
+        return self.F * self.problem.signs
+
+    @property
     def hypervolume(self) -> float:
+        """The last generation's normalised hypervolume (``history`` has every generation's)."""
         return self.history[-1].hypervolume if self.history else 0.0
 
     def to_dict(self) -> dict:

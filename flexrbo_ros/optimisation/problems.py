@@ -25,6 +25,13 @@ absolute tolerances inside pymoo (SBX's ``eps``, duplicate elimination) meaningf
 ``I_m1 ~ 1e-5``. The constraints pymoo sees are scaled to be dimensionless (``h1 / y^(u)``,
 ``h2 / omega^(l)``, ``R(l) - R_f``) so that the constraint violation that ranks infeasible
 designs adds comparable terms; results report ``h1`` [m] and ``h2`` [rad/s] raw.
+
+Your own problem: a :class:`ProblemSpec` with any objectives among :data:`QUANTITIES`
+(``omega2`` and the other Table 1 values are reported, not optimised), ``h1``/``h2``
+and/or the bound ``R_f >= R(l)`` as constraints (``limits.static_deflection`` and
+``limits.min_frequency`` set ``h1`` and ``h2``), over Table 6's design box; pass it to
+:func:`~flexrbo_ros.optimisation.driver.optimise`. An ``evaluator`` of your own may
+compute any quantity differently (e.g. another limit state under ``"reliability"``).
 """
 
 from __future__ import annotations
@@ -70,6 +77,24 @@ class ProblemSpec:
     reliability_constraint: bool  #: R_f >= R(l)
     description: str
     min_reliability: float = 0.0  #: R(l); 0 where the problem has no reliability bound
+
+    def __post_init__(self) -> None:
+        if self.rbo_type not in ("I", "II", "III"):
+            raise ProblemError(f"rbo_type must be 'I', 'II' or 'III' (Table 3), got {self.rbo_type!r}")
+        if isinstance(self.objectives, str) or not isinstance(self.objectives, (tuple, list)) or not self.objectives:
+            raise ProblemError(f"objectives must be a non-empty tuple of quantity names, got {self.objectives!r}")
+        unknown = [q for q in self.objectives if q not in QUANTITIES]
+        if unknown:
+            raise ProblemError(f"unknown objective{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))}: "
+                               f"the objectives are among {', '.join(QUANTITIES)}")
+        if len(set(self.objectives)) != len(self.objectives):
+            raise ProblemError(f"objectives repeat a quantity: {self.objectives!r}")
+        object.__setattr__(self, "objectives", tuple(self.objectives))
+        for name in ("operational_constraints", "reliability_constraint"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ProblemError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if not self.reliability_constraint and self.min_reliability != 0.0:
+            raise ProblemError("min_reliability needs reliability_constraint=True")
 
     def with_min_reliability(self, value: float) -> "ProblemSpec":
         """This problem with ``R(l) = value`` (only types I and III have the bound)."""

@@ -41,7 +41,9 @@ __all__ = ["ManipulatorLimitState", "design_reliability", "METHODS", "FORM_DEFAU
 #: methods of :func:`design_reliability`: FORM, plain Monte Carlo, Latin hypercube MCS
 #: (the paper's), importance sampling around the FORM design point.
 METHODS = ("form", "mcs", "lhs", "is")
-#: FORM options used for the manipulator unless overridden (see the module docstring).
+#: FORM options used for the manipulator unless overridden (see the module docstring);
+#: :attr:`ManipulatorLimitState.form_options` adds ``g_scale = delta_u``, the complete set
+#: to pass to :func:`~flexrbo_ros.reliability.form` for ``ls.for_design(k)``.
 FORM_DEFAULTS: dict[str, Any] = {
     "fd_scheme": "central", "fd_step": 0.1, "tol": 5e-4, "stationarity_tol": 3e-3,
     "step_tol": 1e-3, "beta_max": 7.0, "speculative": True, "projection": True,
@@ -141,6 +143,13 @@ class ManipulatorLimitState:
 
     def __call__(self, u, k_index=None) -> np.ndarray:
         return self.limit - self.delta(u, k_index)
+
+    @property
+    def form_options(self) -> dict[str, Any]:
+        """The FORM options :func:`design_reliability` uses: :data:`FORM_DEFAULTS` and
+        ``g_scale = delta_u`` (``G(0)`` is close to zero near 50 % reliability), so that
+        ``form(ls.for_design(k), ls.dim, **ls.form_options)`` gives its result."""
+        return {**FORM_DEFAULTS, "g_scale": self.limit}
 
     def for_design(self, k: int):
         """``g(u)`` of design k alone (the single-problem signature of the engine)."""
@@ -246,11 +255,10 @@ def design_reliability(
                   "design_reliability", renamed={"method": "form_method"})
     if form_options.get("form_method", "ihlrf") not in ("ihlrf", "hlrf"):
         raise ValueError(f"form_method must be 'ihlrf' or 'hlrf', not {form_options['form_method']!r}")
-    opts = dict(FORM_DEFAULTS)
+    opts = ls.form_options
     if "form_method" in form_options:
         form_options["method"] = form_options.pop("form_method")
     opts.update(form_options)
-    opts.setdefault("g_scale", ls.limit)
     opts.setdefault("seed", seed)
     fres = form_batch(ls, ls.K, ls.dim, **opts)
     if method == "form":

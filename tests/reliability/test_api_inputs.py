@@ -215,3 +215,9 @@ def test_design_reliability_names_form_method():
 
 def test_an_empty_call_of_the_limit_state_is_empty():
     assert ManipulatorLimitState([D, D]).delta(np.empty((0, 3)), []).shape == (0,)
+
+
+def test_the_limit_states_form_options_reproduce_design_reliability():
+    ls = ManipulatorLimitState(D)
+    alone = form(ls.for_design(0), ls.dim, **ls.form_options)
+    assert alone.reliability == design_reliability(D)[0].reliability and alone.converged
