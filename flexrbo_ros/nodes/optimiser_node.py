@@ -32,6 +32,7 @@ the in-process run with the same seed (the tests check it bit for bit).
 from __future__ import annotations
 
 import json
+import math
 import os
 import queue
 import sys
@@ -368,7 +369,8 @@ class OptimiserNode(Node):
 
         self.pool = ServerPool(self, self._pool_settings(), self.service_type,
                                include=lambda name: name.startswith(ns))
-        self._busy = threading.Lock()
+        self._busy = threading.Lock()  # held from a goal's acceptance to its result
+        self._goal_ended = -math.inf  # time.monotonic() when the last goal's result was ready
         self._action = ActionServer(self, Optimise, "~/optimise", execute_callback=self._execute,
                                     goal_callback=self._on_goal, cancel_callback=self._on_cancel,
                                     # reentrant: the cancel service must run while a goal executes
@@ -397,18 +399,29 @@ class OptimiserNode(Node):
         """One goal at a time: rejected while one runs (the ROS convention: the client is
         told at once). Anything else is validated in _execute, so that a refusal carries
         its reason (a rejection cannot)."""
-        if self._busy.locked():
+        # the lock is taken here, not in _execute: two goals sent at once were both
+        # accepted (the second then aborted as busy); _execute releases it
+        if self.pool.stopping.is_set() or not self._busy.acquire(blocking=False):
             self.get_logger().warning(f"goal ({goal_request.problem!r}) rejected: busy with another optimisation "
-                                      f"(one goal at a time)")
+                                      f"(one goal at a time)" if not self.pool.stopping.is_set() else
+                                      f"goal ({goal_request.problem!r}) rejected: the optimiser is shutting down")
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
-    def prepare_shutdown(self, wait_s: float = 5.0) -> None:
+    def prepare_shutdown(self, wait_s: float = 5.0, executor=None) -> None:
         """Stop a goal in flight (its batch raises Cancelled; the checkpoint keeps the
-        generations done) and wait up to ``wait_s`` for it, before the handles go."""
+        generations done), wait up to ``wait_s`` for it, and spin ``executor`` a little
+        longer so that its result reaches the client (rclpy sends it from a callback the
+        executor runs), before the handles go."""
         self.pool.stopping.set()
-        if self._busy.acquire(timeout=wait_s):
-            self._busy.release()
+        spin = (lambda: executor.spin_once(timeout_sec=0.05)) if executor is not None else (lambda: time.sleep(0.05))
+        deadline = time.monotonic() + wait_s
+        while self._busy.locked() and time.monotonic() < deadline:
+            spin()
+        if executor is not None and time.monotonic() - self._goal_ended < 5.0:
+            end = time.monotonic() + 0.5
+            while time.monotonic() < end:
+                spin()
 
     def _on_cancel(self, goal_handle) -> CancelResponse:
         self.get_logger().info("cancel requested: stopping after the current generation")
@@ -454,11 +467,20 @@ class OptimiserNode(Node):
                        evaluator=evaluator, final_evaluator=final, checkpoint=ckpt, resume=job.resume,
                        resume_generations=job.resume_generations,
                        progress=progress, cancel=cancel)
+        if res.status == "cancelled" and not res.history:
+            return res, []  # cancelled before its first generation: nothing of it to write, nor to remove
         paths = write_outputs(res, job.output_dir, plots=job.plots)
         files = [str(p) for p in paths.values()] + ([str(ckpt)] if ckpt.exists() else [])
         return res, files
 
     def _execute(self, goal_handle):
+        try:
+            return self._execute_locked(goal_handle)
+        finally:  # taken by _on_goal
+            self._goal_ended = time.monotonic()
+            self._busy.release()
+
+    def _execute_locked(self, goal_handle):
         goal = goal_handle.request
         result = Optimise.Result()
         try:
@@ -467,10 +489,6 @@ class OptimiserNode(Node):
             self.get_logger().warning(f"goal refused: {exc}")
             goal_handle.abort()
             result.success, result.message = False, str(exc)
-            return result
-        if not self._busy.acquire(blocking=False):
-            goal_handle.abort()
-            result.success, result.message = False, "busy: another optimisation is running (one goal at a time)"
             return result
         started = time.time()
         try:
@@ -482,8 +500,11 @@ class OptimiserNode(Node):
 
             res, files = self.run_job(job, progress=progress, cancel=lambda: goal_handle.is_cancel_requested)
         except (BatchFailed, Cancelled, ValueError, OSError) as exc:  # OSError: e.g. output_dir not writable
-            (self.get_logger().warning if self.pool.stopping.is_set() else self.get_logger().error)(
-                f"{job.spec.label} stopped: {exc}")
+            # two calls, not one with a chosen method: rclpy fixes a call site's severity
+            if self.pool.stopping.is_set():
+                self.get_logger().warning(f"{job.spec.label} stopped: {exc}")
+            else:
+                self.get_logger().error(f"{job.spec.label} stopped: {exc}")
             if goal_handle.is_cancel_requested:
                 goal_handle.canceled()
             else:
@@ -493,6 +514,8 @@ class OptimiserNode(Node):
             kept = os.path.exists(ckpt) and os.path.getmtime(ckpt) >= started and not isinstance(exc, OSError)
             result.message = (f"{exc} (the checkpoint in {job.output_dir} keeps the generations done: resume=true)"
                               if kept else f"{exc}")
+            if self.pool.stopping.is_set():
+                result.message = f"the optimiser is shutting down: {result.message}"
             return result
         except Exception as exc:  # a bug: the client still gets a reason, and the node serves on
             self.get_logger().error(f"{job.spec.label} failed: {type(exc).__name__}: {exc}\n{traceback.format_exc()}")
@@ -500,8 +523,6 @@ class OptimiserNode(Node):
             result.success = False
             result.message = f"internal error: {type(exc).__name__}: {exc} (see the optimiser's log)"
             return result
-        finally:
-            self._busy.release()
         return self._finish(goal_handle, res, files, result)
 
     def _finish(self, goal_handle, res, files, result):
@@ -516,7 +537,9 @@ class OptimiserNode(Node):
             goal_handle.canceled()
             result.success = False
             result.message = (f"cancelled after {len(res.history)} generations; the checkpoint in "
-                              f"{os.path.dirname(files[0]) if files else '?'} resumes it")
+                              f"{os.path.dirname(files[0])} resumes it" if files else
+                              "cancelled before its first generation: nothing written (an earlier run's files in "
+                              "its folder are left as they were)")
         else:
             goal_handle.succeed()
             result.success = True
@@ -531,12 +554,21 @@ class OptimiserNode(Node):
         """Run the ``problem`` parameter's job once while ``executor`` spins in a thread."""
         spinner = threading.Thread(target=executor.spin, daemon=True, name="spin")
         spinner.start()
+        job = None
+        started = time.time()
         try:
             job = self.job_from({k: self.get_parameter(k).value for k in self.GOAL_FIELDS})
             res, files = self.run_job(job)
         except (cv.RequestError, BatchFailed, ValueError, OSError) as exc:
             print(f"optimiser_node: error: {exc}", file=sys.stderr, flush=True)
             return 1
+        except (KeyboardInterrupt, Cancelled):  # SIGINT or SIGTERM: no result, like the CLI's Ctrl-C
+            ckpt = os.path.join(job.output_dir, "checkpoint.pkl") if job is not None else ""
+            kept = bool(ckpt) and os.path.exists(ckpt) and os.path.getmtime(ckpt) >= started
+            print("optimiser_node: stopped before the run finished; no result written"
+                  + (f"; the checkpoint {ckpt} keeps the generations done (-p resume:=true continues)" if kept else ""),
+                  file=sys.stderr, flush=True)
+            return 130
         finally:
             # stop spinning before the node and the context go away: a spin thread still
             # inside rcl at interpreter exit aborts the process ("terminate called ...")

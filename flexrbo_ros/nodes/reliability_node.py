@@ -227,7 +227,7 @@ class ReliabilityNode(Node):
         self.get_logger().debug(response.message)
         return response
 
-    def prepare_shutdown(self) -> None:
+    def prepare_shutdown(self, executor=None) -> None:
         """Computations in flight are abandoned (their answers could not be sent)."""
         self._closing.set()
         self._pool.shutdown(wait=False, cancel_futures=True)

@@ -248,7 +248,7 @@ def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence
     finally:
         try:
             if node is not None and hasattr(node, "prepare_shutdown"):
-                node.prepare_shutdown()  # let work in flight stop while the node's handles are valid
+                node.prepare_shutdown(executor=executor)  # let work in flight stop while the handles are valid
             executor.shutdown(timeout_sec=2.0)
             if node is not None:
                 node.destroy_node()

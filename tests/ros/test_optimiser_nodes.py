@@ -9,6 +9,7 @@ import json
 import os
 import re
 import signal
+import time
 
 from _nodeutil import RosClient, cli_argv, node_argv, nodes  # noqa: F401  (nodes is a fixture)
 
@@ -168,3 +169,67 @@ def test_cancel_and_a_refused_goal(ros_env, nodes, tmp_path):
             assert reason in result.message, result.message
     assert opt.proc.poll() is None
     assert "Traceback" not in opt.output, opt.output
+
+
+def test_goals_at_the_edges_two_at_once_cancel_at_once_and_shutdown(ros_env, nodes, tmp_path):
+    """Two goals sent together: the second is rejected. A goal cancelled before its first
+    generation leaves an earlier run's files as they were. After a goal that failed (logged
+    at ERROR), stopping the node mid-goal still gives the client its result, and the node
+    exits 0 without a traceback (rclpy fixes each log call's severity)."""
+    from action_msgs.msg import GoalStatus
+    from rclpy.action import ActionClient
+
+    from flexrbo_interfaces.action import Optimise
+
+    nodes("reliability_node", env=ros_env, name="reliability_1")
+    opt = nodes("optimiser_node", env=ros_env)
+    earlier = tmp_path / "earlier"
+    with RosClient(ros_env) as c:
+        status, result = _Run(c, _goal(problem="II-d", population=8, generations=2,
+                                       output_dir=str(earlier))).result(timeout=120)
+        assert result.success
+        before = {p.name: p.read_bytes() for p in earlier.iterdir() if p.is_file()}
+
+        client = ActionClient(c.node, Optimise, ACTION)
+        assert c.spin_until(client.server_is_ready, 30)
+        futs = [client.send_goal_async(_goal(problem="II-d", population=8, generations=50, output_dir=str(earlier)))
+                for _ in range(2)]
+        assert c.spin_until(lambda: all(f.done() for f in futs), 30)
+        handles = [f.result() for f in futs]
+        assert sorted(h.accepted for h in handles) == [False, True]
+        first = next(h for h in handles if h.accepted)
+        cancel = first.cancel_goal_async()  # at once: before its first generation
+        res_fut = first.get_result_async()
+        assert c.spin_until(res_fut.done, 60)
+        assert res_fut.result().status == GoalStatus.STATUS_CANCELED
+        message = res_fut.result().result.message
+        if "before its first generation" in message:
+            assert {p.name: p.read_bytes() for p in earlier.iterdir() if p.is_file()} == before, message
+
+        status, result = _Run(c, _goal(problem="I-b", population=8, generations=2,
+                                       output_dir="/proc/flexrbo-no")).result(timeout=30)
+        assert status == GoalStatus.STATUS_ABORTED  # logged at ERROR
+        run = _Run(c, _goal(problem="II-d", population=10, generations=400, output_dir=str(tmp_path / "stop")))
+        run.wait_generation(2)
+        opt.proc.send_signal(signal.SIGINT)
+        status, result = run.result(timeout=30)
+        assert status == GoalStatus.STATUS_ABORTED and not result.success
+        assert "shutting down" in result.message, result.message
+    assert opt.wait(timeout=30) == 0, opt.output
+    assert "Traceback" not in opt.output and "severity" not in opt.output, opt.output
+
+
+def test_a_headless_run_stopped_by_a_signal_exits_130_and_keeps_its_checkpoint(ros_env, nodes, tmp_path):
+    nodes("reliability_node", env=ros_env, name="reliability_1")
+    out = tmp_path / "headless"
+    run = nodes("optimiser_node", env=ros_env, name="headless", wait=False,
+                params={"problem": "II-d", "population": 10, "generations": 400, "output_dir": str(out),
+                        "no_plots": True})
+    deadline = time.monotonic() + 120
+    while not (out / "checkpoint.pkl").exists():
+        assert time.monotonic() < deadline and run.proc.poll() is None, run.output
+        time.sleep(0.2)
+    run.proc.send_signal(signal.SIGINT)
+    assert run.wait(timeout=30) == 130, run.output
+    assert "stopped before the run finished; no result written" in run.output and "resume:=true" in run.output
+    assert not (out / "result.json").exists()
