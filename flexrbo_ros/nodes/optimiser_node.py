@@ -442,13 +442,20 @@ class OptimiserNode(Node):
         chunks = int(self.get_parameter("chunks").value)
         if chunks == 0:
             chunks = len(self.pool.wait_for_servers(self.pool.settings.discovery_timeout, cancel, settle=3.0))
-        os.makedirs(job.output_dir, exist_ok=True)
+        try:
+            os.makedirs(job.output_dir, exist_ok=True)
+        except OSError as exc:
+            raise OSError(f"output_dir {job.output_dir} cannot be created: {exc.strerror or exc}") from None
         ckpt = checkpoint_path(job.output_dir)
         log = self.get_logger().info
         self.removed_note = ""  # said in the goal's result message too, not only in this log
+        if job.resume and not ckpt.exists():
+            self.removed_note = f"resume: no checkpoint in {job.output_dir}, so the run started afresh"
+            log(self.removed_note)
 
         def removed(paths) -> None:
-            self.removed_note = (f"removed the results of an earlier run in {job.output_dir}: "
+            self.removed_note = ((self.removed_note + "; " if self.removed_note else "")
+                                 + f"removed the results of an earlier run in {job.output_dir}: "
                                  f"{', '.join(p.name for p in paths)}")
             log(self.removed_note)
 

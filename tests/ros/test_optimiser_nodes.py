@@ -206,9 +206,13 @@ def test_goals_at_the_edges_two_at_once_cancel_at_once_and_shutdown(ros_env, nod
         if "before its first generation" in message:
             assert {p.name: p.read_bytes() for p in earlier.iterdir() if p.is_file()} == before, message
 
+        status, result = _Run(c, _goal(problem="II-d", population=8, generations=2, resume=True,
+                                       output_dir=str(tmp_path / "fresh"))).result(timeout=120)
+        assert result.success and "no checkpoint in" in result.message and "started afresh" in result.message
         status, result = _Run(c, _goal(problem="I-b", population=8, generations=2,
                                        output_dir="/proc/flexrbo-no")).result(timeout=30)
         assert status == GoalStatus.STATUS_ABORTED  # logged at ERROR
+        assert "output_dir /proc/flexrbo-no cannot be created" in result.message, result.message
         run = _Run(c, _goal(problem="II-d", population=10, generations=400, output_dir=str(tmp_path / "stop")))
         run.wait_generation(2)
         opt.proc.send_signal(signal.SIGINT)
