@@ -52,7 +52,7 @@
     sigma_seed: 0
     max_samples: 200000     # per design; larger requests are refused (read-only, as the next two)
     max_designs: 5000       # per EvaluateDesigns request
-    max_total_samples: 5000000  # designs x samples per request
+    max_total_samples: 5000000  # designs x samples (model runs) per request; a nonlinear run counts 500 (10,000 nonlinear runs, about 3 min)
     max_concurrent: 2       # evaluations computed at the same time
     model_threads: 1        # threads of a large model call (workers share the cores)
 

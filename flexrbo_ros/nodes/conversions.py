@@ -56,7 +56,7 @@ class ServiceDefaults:
     sigma_seed: int = 0  #: seed of the n_s samples of sigma_omega1
     max_samples: int = 200_000  #: per design; more is refused as absurd
     max_designs: int = 5_000  #: per EvaluateDesigns request
-    max_total_samples: int = 5_000_000  #: designs x samples of one request
+    max_total_samples: int = 5_000_000  #: designs x samples of one request (a nonlinear run counts NONLINEAR_COST)
 
     def validate(self) -> "ServiceDefaults":
         """Raise :class:`RequestError` (as a ParameterError-like ValueError) if invalid."""
@@ -169,6 +169,14 @@ def check_designs(designs: Any, params: ManipulatorParameters, max_designs: int)
     return x
 
 
+#: cost of one nonlinear model run in linear ones (bench/bench_model.py: 15.7 ms against
+#: 0.029 ms per sample, 540x), for the request limits
+NONLINEAR_COST = 500
+#: model runs a FORM analysis of one design is counted as, for the request limits (the
+#: median is 22 and few need more than 50; bench/bench_reliability.py)
+FORM_RUNS = 50
+
+
 def _samples(method: str, samples: Any, defaults: ServiceDefaults, K: int) -> int | None:
     if not _is_int(samples) or samples < 0:
         raise RequestError(f"samples must be an integer >= 0, got {_show(samples)}")
@@ -214,8 +222,18 @@ def reliability_query(designs: Any, method: Any = "", samples: Any = 0, seed: An
     method = _resolve_str("method", method, defaults.method, METHODS)
     fidelity = _resolve_str("fidelity", fidelity, defaults.fidelity, FIDELITIES)
     uncertainty = _resolve_str("uncertainty", uncertainty, defaults.uncertainty, UNCERTAINTY_MODES)
-    return ReliabilityQuery(x, method, _samples(method, samples, defaults, len(x)), _seed(seed, defaults),
-                            fidelity, uncertainty)
+    n = _samples(method, samples, defaults, len(x))
+    if fidelity == "nonlinear":
+        # the integrator costs about NONLINEAR_COST linear runs per sample: bound the work, not
+        # the count (200,000 nonlinear samples were accepted and ran about 35 min, uncancellable)
+        runs = (n or 0) + (FORM_RUNS if method in ("form", "is") else 0)
+        if len(x) * runs * NONLINEAR_COST > defaults.max_total_samples:
+            raise RequestError(
+                f"{len(x)} design(s) x {'about ' if method in ('form', 'is') else ''}{runs} runs of the nonlinear model "
+                f"(each costs about {NONLINEAR_COST} linear ones) is more than this node allows in one request "
+                f"(max_total_samples = {defaults.max_total_samples} linear runs: "
+                f"{defaults.max_total_samples // NONLINEAR_COST} nonlinear ones)")
+    return ReliabilityQuery(x, method, n, _seed(seed, defaults), fidelity, uncertainty)
 
 
 def designs_query(designs: Any, compute_reliability: Any = False, method: Any = "", samples: Any = 0,

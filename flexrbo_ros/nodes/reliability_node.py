@@ -86,7 +86,8 @@ class ReliabilityNode(Node):
                 read_only=True)
         declare(self, "max_designs", d.max_designs, "most designs in one EvaluateDesigns request", lo=1,
                 read_only=True)
-        declare(self, "max_total_samples", d.max_total_samples, "most designs x samples in one request", lo=2,
+        declare(self, "max_total_samples", d.max_total_samples, "most designs x samples (model runs) in one request; a "
+                "nonlinear run counts 500 linear ones, a FORM analysis 50 runs", lo=2,
                 read_only=True)
         self.max_concurrent = declare(self, "max_concurrent", 2, "evaluations computed at the same time "
                                       "(threads); more requests wait, refusals never do", read_only=True, lo=1, hi=64)

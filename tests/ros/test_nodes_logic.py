@@ -234,6 +234,20 @@ def test_defaults_fill_empty_fields():
         cv.designs_query([DESIGN] * 3, defaults=cv.ServiceDefaults(max_designs=2))
 
 
+def test_nonlinear_requests_are_bounded_by_their_work():
+    """A nonlinear run costs about 500 linear ones (bench_model measures 540x): 200,000
+    nonlinear samples (exactly max_samples) were accepted and ran about 35 minutes."""
+    with pytest.raises(cv.RequestError, match="runs of the nonlinear model") as err:
+        cv.reliability_query(DESIGN, "mcs", 200_000, 0, "nonlinear", "lumped")
+    assert "10000 nonlinear ones" in str(err.value) and len(str(err.value)) < 300
+    q = cv.reliability_query(DESIGN, "mcs", 10_000, 0, "nonlinear", "lumped")  # 10,000 x 500 = the limit
+    assert q.samples == 10_000
+    assert cv.reliability_query(DESIGN, "mcs", 200_000, 0, "linear", "lumped").samples == 200_000
+    assert len(cv.reliability_query([DESIGN] * 200, "form", 0, 0, "nonlinear", "lumped").designs) == 200
+    with pytest.raises(cv.RequestError, match="about 50 runs of the nonlinear model"):
+        cv.designs_query([DESIGN] * 201, True, "form", 0, 0, "nonlinear", "lumped")
+
+
 # ----------------------------------------------------------------------------- splitting
 def test_balanced_chunks():
     assert balanced_chunks(45, 2) == [(0, 23), (23, 45)]
