@@ -15,28 +15,13 @@ The main entry points are importable from here: :class:`ManipulatorParameters`,
 :func:`tip_vibration`, :func:`evaluate` (Table 1 of K designs) and the submodules.
 """
 
-import importlib
+from flexrbo_ros.lazy import lazy_exports
 
-#: name -> submodule, loaded on first use (PEP 562): importing e.g. the parameters alone
-#: stays cheap (0.07 s against 0.65 s for the whole model with scipy.stats)
-_EXPORTS = {
+#: name -> submodule, loaded on first use: importing e.g. the parameters alone stays cheap
+#: (0.07 s against 0.65 s for the whole model with scipy.stats)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "ManipulatorParameters": "parameters", "ParameterError": "parameters", "DESIGN_LOWER": "parameters",
     "DESIGN_UPPER": "parameters", "validate_designs": "parameters", "tip_vibration": "dynamics",
     "evaluate": "objectives", "natural_frequencies": "objectives", "Objectives": "objectives",
-}
-_SUBMODULES = ("dynamics", "fem", "linear_response", "manoeuvre", "modal", "nonlinear_response", "objectives", "parallel",
-               "parameters", "random_field", "section", "uncertainty")
-
-__all__ = [*_EXPORTS, *_SUBMODULES]
-
-
-def __getattr__(name: str):
-    if name in _SUBMODULES:
-        return importlib.import_module(f".{name}", __name__)
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+}, ("dynamics", "fem", "linear_response", "manoeuvre", "modal", "nonlinear_response", "objectives", "parallel",
+    "parameters", "quantities", "random_field", "section", "uncertainty"))

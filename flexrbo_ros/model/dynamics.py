@@ -17,10 +17,9 @@ from . import parallel
 from .fem import Matrices, assemble
 from .linear_response import LinearResponse
 from .modal import Modes, modal_damping_ratios, modes
-from .parameters import ManipulatorParameters, ParameterError, resolve_params, validate_designs
+from .parameters import FIDELITIES, ManipulatorParameters, ParameterError, resolve_params, validate_designs
 from .uncertainty import Properties, UncertaintyModel
 
-FIDELITIES = ("linear", "nonlinear")
 NONLINEAR_CHUNK = 256  #: samples integrated together (time histories held in memory)
 
 

@@ -24,6 +24,7 @@ import numpy as np
 from . import manoeuvre as mv
 from .dynamics import build_system, linear_response
 from .modal import modes
+from .quantities import QUANTITY_UNITS  # noqa: F401 - Table 1, with the quantities
 from .parameters import ManipulatorParameters, ParameterError, resolve_params, validate_designs, within_bounds
 from .section import area, second_moment
 from .uncertainty import UncertaintyModel, standard_normal_samples
@@ -142,6 +143,14 @@ def sigma_omega1(
     return np.linalg.norm(grad, axis=1)
 
 
+def operational_constraints(static_tip_deflection, omega1, limits) -> tuple[np.ndarray, np.ndarray]:
+    """The operational constraints of Table 3 (``<= 0`` feasible): ``h1 = y_t - y^(u)``
+    [m] (D3) and ``h2 = omega^(l) - omega_1`` [rad/s] (D4), with the bounds of
+    ``limits`` (:class:`~flexrbo_ros.model.parameters.Limits`)."""
+    y_t = np.asarray(static_tip_deflection, dtype=float)
+    return y_t - limits.static_deflection, limits.min_frequency - np.asarray(omega1, dtype=float)
+
+
 def evaluate(
     designs,
     params: ManipulatorParameters | None = None,
@@ -187,8 +196,7 @@ def evaluate(
     w = md.omega_elastic if params.hub.frequencies == "free" else modes(system.matrices, "clamped").omega_elastic
     t0, t1 = mv.window(params.manoeuvre)
     y_t = static_tip_deflection(x, params)
-    h1 = y_t - params.limits.static_deflection
-    h2 = params.limits.min_frequency - w[:, 0]
+    h1, h2 = operational_constraints(y_t, w[:, 0], params.limits)
     return Objectives(
         designs=x,
         mass=mass(x, params),

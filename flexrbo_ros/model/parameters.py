@@ -23,6 +23,11 @@ DESIGN_LOWER = np.array([5e-6, 0.001, 0.025])
 DESIGN_UPPER = np.array([5e-5, 0.003, 0.030])
 
 SECTION_FORMULAS = ("polar", "inplane", "outofplane")
+#: models of the tip's time response: linearised and solved exactly by modal
+#: superposition, or Eq. 9 integrated
+FIDELITIES = ("linear", "nonlinear")
+#: uncertain inputs: lumped E, rho, m_p (D9) or KL random fields of E(x), rho(x) (D10)
+UNCERTAINTY_MODES = ("lumped", "field")
 
 
 class ParameterError(ValueError):
@@ -339,31 +344,49 @@ def resolve_params(params: Any) -> "ManipulatorParameters":
     return params
 
 
+#: units of the design variables, in the order of DESIGN_NAMES
+DESIGN_UNITS = ("kg m^2", "m", "m")
+
+
+def _design_error(x: np.ndarray, k: int, i: int, problem: str) -> ParameterError:
+    """One line about value ``i`` of design ``k``: its name, value and unit."""
+    where = "" if len(x) == 1 else f" (design {k} of {len(x)})"
+    return ParameterError(f"{DESIGN_NAMES[i]} {problem.format(v=float(x[k, i]), unit=DESIGN_UNITS[i])}{where}")
+
+
 def validate_designs(designs: Any, params: "ManipulatorParameters | None" = None) -> np.ndarray:
-    """Check a (K, 3) array of designs, else :class:`ParameterError`: finite and positive,
-    and with ``params`` also physical for that link: ``I_m1 <= MAX_HUB_INERTIA``,
-    ``MIN_SECTION <= h, b <= link.length`` (a section as large as the link is no longer a
-    slender beam; without the check, absurd sizes ask the peak search for grids of many
-    GiB)."""
-    x = np.atleast_2d(np.asarray(designs, dtype=float))
+    """Check a (K, 3) array of designs ``[hub_inertia kg m^2, thickness m, width m]``, else
+    :class:`ParameterError` naming the first bad value: finite and positive, and with
+    ``params`` also physical for that link: ``I_m1 <= MAX_HUB_INERTIA``, ``MIN_SECTION <=
+    h, b <= link.length`` (a section as large as the link is no longer a slender beam;
+    without the check, absurd sizes ask the peak search for grids of many GiB)."""
+    try:
+        x = np.atleast_2d(np.asarray(designs, dtype=float))
+    except (TypeError, ValueError):
+        raise ParameterError("designs must be numbers [hub_inertia, thickness, width]") from None
     if x.ndim != 2 or x.shape[1] != 3:
         raise ParameterError(f"designs must have shape (K, 3) = [I_m1, h, b] per row, got {x.shape}")
-    if not np.all(np.isfinite(x)):
-        raise ParameterError("designs must be finite")
-    if np.any(x <= 0):
-        raise ParameterError("design values I_m1, h, b must be > 0")
+    for bad, problem in ((~np.isfinite(x), "must be finite, got {v!r}"), (x <= 0, "must be > 0, got {v!r}")):
+        if bad.any():
+            raise _design_error(x, *np.argwhere(bad)[0], problem)
     if params is not None:
-        L = params.link.length
-        lo = np.array([0.0, MIN_SECTION, MIN_SECTION])
-        hi = np.array([MAX_HUB_INERTIA, L, L])
-        bad = np.nonzero(np.any((x < lo) | (x > hi), axis=1))[0]
-        if bad.size:
-            k = int(bad[0])
-            where = "" if len(x) == 1 else f" (design {k} of {len(x)})"
-            raise ParameterError(
-                f"design [I_m1, h, b] = {x[k].tolist()} is not physical for this {L:g} m link{where}: "
-                f"need I_m1 <= {MAX_HUB_INERTIA:g} kg m^2 and {MIN_SECTION:g} m <= h, b <= {L:g} m")
+        _check_physical(x, params.link.length)
     return x
+
+
+def _check_physical(x: np.ndarray, length: float) -> None:
+    """Refuse designs no slender link of ``length`` [m] can have; a section given in
+    millimetres (a common slip) is named as such."""
+    lo = np.array([0.0, MIN_SECTION, MIN_SECTION])
+    hi = np.array([MAX_HUB_INERTIA, length, length])
+    for bad, problem in ((x > hi, f"is not physical for this {length:g} m link (at most {{hi:g}} {{unit}})"),
+                         (x < lo, f"is not physical (at least {MIN_SECTION:g} {{unit}})")):
+        if bad.any():
+            k, i = np.argwhere(bad)[0]
+            err = _design_error(x, k, i, "= {v!r} {unit} " + problem.replace("{hi:g}", f"{hi[i]:g}"))
+            if i > 0 and DESIGN_LOWER[i] <= x[k, i] / 1e3 <= DESIGN_UPPER[i]:
+                err = ParameterError(f"{err}: designs are in metres ({x[k, i]:g} mm is {x[k, i] / 1e3:g} m)")
+            raise err
 
 
 def within_bounds(designs: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
@@ -395,3 +418,62 @@ def _parameters_doc() -> str:
 
 
 ManipulatorParameters.__doc__ += "\n\n" + _parameters_doc()
+
+
+# ----------------------------------------------------------------------------- files
+def load_yaml(stream: Any) -> Any:
+    """``yaml.safe_load`` that also reads ``7e10`` and ``1e-3`` as numbers: PyYAML follows
+    YAML 1.1, where a float needs a dot and a signed exponent (``7.0e+10``), and would
+    hand SI values written the usual way to the model as strings."""
+    import re
+
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float", re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)[eE][-+]?\d+$"), list("-+0123456789."))
+    return yaml.load(stream, Loader=Loader)  # noqa: S506 - a SafeLoader subclass
+
+
+def _read_parameter_file(path: str) -> dict:
+    """The nested groups of a YAML parameter file; one line naming the file otherwise."""
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            data = load_yaml(f) or {}
+    except IsADirectoryError:
+        raise ParameterError(f"cannot read the model parameter file {path}: it is a folder") from None
+    except OSError as exc:  # the reason in words, not the errno
+        raise ParameterError(f"cannot read the model parameter file {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise ParameterError(f"cannot read the model parameter file {path}: it is not text (UTF-8)") from None
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"cannot parse {path}: {str(exc).splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        raise ParameterError(f"{path} must hold a mapping of parameter groups")
+    return data
+
+
+def parameters_from(path: str | None = None, overrides: Any = ()) -> ManipulatorParameters:
+    """The defaults, then a YAML file of nested groups (as :meth:`ManipulatorParameters.to_dict`),
+    then ``group.name=value`` strings, in that order: what ``--params``/``--set`` of the
+    commands and ``model_file``/``model_overrides`` of the nodes read."""
+    import yaml
+
+    params = ManipulatorParameters.from_dict(_read_parameter_file(path)) if path else ManipulatorParameters()
+    dotted = {}
+    for item in overrides or ():
+        key, sep, value = str(item).partition("=")
+        if not sep or not key.strip():
+            raise ParameterError(f"an override must look like GROUP.NAME=VALUE, got {item!r}")
+        try:
+            dotted[key.strip()] = load_yaml(value.strip())
+        except yaml.YAMLError:
+            dotted[key.strip()] = value.strip()
+    try:
+        return params.override(dotted) if dotted else params
+    except TypeError as exc:  # a value of the wrong type reaching a dataclass
+        raise ParameterError(f"bad parameter value: {exc}") from None

@@ -26,12 +26,11 @@ from scipy.stats import norm, qmc
 
 from .fem import Mesh, mesh
 from .manoeuvre import rigid_inertia
-from .parameters import ManipulatorParameters, ParameterError
+from .parameters import UNCERTAINTY_MODES, ManipulatorParameters, ParameterError
 from .random_field import KLExpansion, kl_expansion
 from ..seeding import generator
 from .section import area, second_moment
 
-UNCERTAINTY_MODES = ("lumped", "field")
 FLOOR = 0.01  #: E and rho never fall below 1 % of their mean (physical values too)
 
 

@@ -2,19 +2,21 @@
 
 - :mod:`.problems` -- the eight Table 3 problems as pymoo problems (vectorised).
 - :mod:`.evaluation` -- the default in-process evaluator (model + reliability libraries).
+- :mod:`.settings` -- the optimiser's and the evaluation's settings, declared once.
 - :mod:`.driver` -- GA / NSGA-II with the paper's settings, per-generation checkpoints,
   exact resume, progress and cancel hooks, hypervolume per generation.
 - :mod:`.output` -- result JSON / CSV and the Figs. 9-10 style plots.
+- :mod:`.run` -- an optimisation into a folder: the pipeline every front end calls.
 
 Pure library: no rclpy. The ROS optimiser node passes its own evaluator.
 """
 
-from .driver import GenerationRecord, OptimisationResult, OptimiserSettings, hypervolume, optimise
-from .evaluation import EvaluationSettings, InProcessEvaluator, evaluate_population
-from .problems import MATCHING_TYPE2, QUANTITIES, REPORTED, TABLE3, ProblemError, ProblemSpec, RBDOProblem, problem_spec
+from flexrbo_ros.lazy import lazy_exports
 
-__all__ = [
-    "optimise", "OptimiserSettings", "OptimisationResult", "GenerationRecord", "hypervolume",
-    "EvaluationSettings", "InProcessEvaluator", "evaluate_population",
-    "TABLE3", "MATCHING_TYPE2", "QUANTITIES", "REPORTED", "ProblemSpec", "ProblemError", "RBDOProblem", "problem_spec",
-]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "optimise": "driver", "OptimisationResult": "driver", "GenerationRecord": "driver", "hypervolume": "driver",
+    "OptimiserSettings": "settings", "EvaluationSettings": "settings", "InProcessEvaluator": "evaluation",
+    "evaluate_population": "evaluation", "TABLE3": "problems", "MATCHING_TYPE2": "problems", "QUANTITIES": "problems",
+    "REPORTED": "problems", "ProblemSpec": "problems", "ProblemError": "problems", "RBDOProblem": "problems",
+    "problem_spec": "problems", "Run": "run", "RunOutcome": "run",
+}, ("checkpoint", "driver", "evaluation", "output", "problems", "run", "settings"))

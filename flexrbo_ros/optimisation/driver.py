@@ -40,7 +40,6 @@ length ``1.1 - f``). Fixed bounds make it comparable across generations and runs
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -57,54 +56,15 @@ from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.termination import get_termination
 
+from flexrbo_ros.model.objectives import operational_constraints
 from flexrbo_ros.model.parameters import ManipulatorParameters
 
 from .checkpoint import CHECKPOINT_FORMAT, CheckpointError, ensure_key, load_checkpoint, save_checkpoint
 from .evaluation import EvaluationSettings, InProcessEvaluator
+from .settings import OPTIMISER_OPTIONS, OptimiserSettings  # noqa: F401 - the optimiser's settings
 from .problems import REPORTED, Evaluator, ProblemSpec, RBDOProblem, check_quantities, constraint_values, problem_spec, to_design
 
 HV_REFERENCE = 1.1  #: reference point of the hypervolume in every normalised objective
-
-
-def _int(name: str, v: Any, lo: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
-    return int(v)
-
-
-def _real(name: str, v: Any, lo: float, hi: float, lo_open: bool = False) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {v!r}") from None
-    if not math.isfinite(f) or f > hi or f < lo or (lo_open and f == lo):
-        raise ValueError(f"{name} must be in {'(' if lo_open else '['}{lo}, {hi}], got {v!r}")
-    return f
-
-
-@dataclass(frozen=True)
-class OptimiserSettings:
-    """Paper settings by default (Sect. 4); see the module doc for each operator."""
-
-    population: int = 45
-    generations: int = 100
-    seed: int = 1
-    crossover_prob: float = 0.8
-    crossover_eta: float = 15.0
-    mutation_eta: float = 20.0
-    tournament_size: int = 2
-
-    def __post_init__(self) -> None:
-        _int("population", self.population, 4)
-        _int("generations", self.generations, 1)
-        _int("seed", self.seed, 0)
-        _int("tournament size", self.tournament_size, 2)
-        _real("crossover probability", self.crossover_prob, 0.0, 1.0)
-        _real("crossover eta", self.crossover_eta, 0.0, 1e3, lo_open=True)
-        _real("mutation eta", self.mutation_eta, 0.0, 1e3, lo_open=True)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def _ga_tournament(pop, P, random_state=None, **kwargs):
@@ -168,6 +128,14 @@ def hypervolume(F: np.ndarray, ideal: np.ndarray, nadir: np.ndarray) -> float:
     ind = HV(ref_point=np.full(F.shape[1], HV_REFERENCE), ideal=ideal, nadir=nadir, norm_ref_point=False,
              zero_to_one=True)
     return float(ind(F))
+
+
+def probability_text(p: float) -> str:
+    """A probability to 4 digits; near 1 as ``1 - q`` (0.99999987 is not 'reliability=1')
+    and small ones in scientific notation (1e-20 and 2e-5 are not both 0.0000)."""
+    if 0.9999 < p < 1.0:
+        return f"1 - {1.0 - p:.2g}"
+    return f"{p:.4g}"
 
 
 @dataclass(frozen=True)
@@ -246,6 +214,20 @@ class OptimisationResult:
         """The last generation's normalised hypervolume (``history`` has every generation's)."""
         return self.history[-1].hypervolume if self.history else 0.0
 
+    def summary(self, show: int = 6) -> str:
+        """A few lines: how the run ended, then up to ``show`` solutions spread over the front."""
+        spec = self.problem
+        lines = [f"{spec.label}: {self.status}, {len(self.solutions)} solution(s), {self.evaluations} designs, "
+                 f"{self.model_runs} model runs, {self.elapsed_s:.1f} s, hypervolume {self.hypervolume:.4f}"]
+        picked = self.solutions if len(self.solutions) <= show else self.solutions[:: max(1, len(self.solutions) // show)]
+        for s in picked:
+            d = s["design"]
+            objs = ", ".join(f"{q}={s[q]:.5g}" for q in spec.objectives)
+            extra = "" if "reliability" in spec.objectives else f", reliability={probability_text(s['reliability'])}"
+            lines.append(f"  x_d=[{d[0]:.4e} {d[1]:.5f} {d[2]:.5f}]  {objs}{extra}"
+                         f"{'' if s['feasible'] else '  (infeasible)'}")
+        return "\n".join(lines)
+
     def to_dict(self) -> dict:
         return {
             "problem": self.problem.to_dict(),
@@ -275,21 +257,49 @@ def _run_key(spec, settings, evaluation, params) -> dict:
             "parameters": params.to_dict()}
 
 
-def _set_generations(state: dict, key: dict, generations: int, ckpt: Path) -> None:
-    """Let a resumed run end after ``generations`` (more or fewer than it was started
-    with, but no fewer than it holds): a new ``n_gen`` termination, brought up to date,
-    and the run's total in the history records so far."""
-    algorithm = state["algorithm"]
-    done = algorithm.n_iter - 1 if algorithm.is_initialized else 0  # n_iter: the generation under way
-    if generations < done:
-        raise CheckpointError(f"checkpoint {ckpt} holds {done} generations; generations must be at least {done}, "
-                         f"got {generations}")
-    if state["key"]["optimiser"].get("generations") != generations:
-        termination = get_termination("n_gen", generations)
-        termination.perc = done / generations  # as pymoo's own update after generation `done`
-        algorithm.termination = termination
-        state["key"] = key
-        state["history"] = [replace(h, generations=generations) for h in state["history"]]
+@dataclass
+class RunState:
+    """Everything a checkpoint holds: the pymoo algorithm (population, generation counter,
+    termination, and its Generator with the exact bit-generator state) and the run's
+    bookkeeping. ``key`` identifies the run (problem, settings, evaluation, parameters)."""
+
+    key: dict
+    algorithm: Any
+    history: list[GenerationRecord]
+    ideal: np.ndarray
+    nadir: np.ndarray
+    elapsed_s: float = 0.0
+    model_runs: int = 0
+
+    _FIELDS = ("key", "algorithm", "history", "ideal", "nadir", "elapsed_s", "model_runs")
+
+    def to_checkpoint(self) -> dict:
+        """The state as the plain dict a checkpoint pickles (format CHECKPOINT_FORMAT)."""
+        return {"format": CHECKPOINT_FORMAT, **{name: getattr(self, name) for name in self._FIELDS}}
+
+    @classmethod
+    def from_checkpoint(cls, data: dict) -> "RunState":
+        return cls(**{name: data[name] for name in cls._FIELDS})
+
+    @property
+    def generations_done(self) -> int:
+        """Completed generations (``n_iter`` is the generation under way)."""
+        return self.algorithm.n_iter - 1 if self.algorithm.is_initialized else 0
+
+    def extend_to(self, generations: int, key: dict, ckpt: Path) -> None:
+        """Let a resumed run end after ``generations`` (more or fewer than it was started
+        with, but no fewer than it holds): a new ``n_gen`` termination, brought up to
+        date, and the run's total in the history records so far."""
+        done = self.generations_done
+        if generations < done:
+            raise CheckpointError(f"checkpoint {ckpt} holds {done} generations; generations must be at least "
+                                  f"{done}, got {generations}")
+        if self.key["optimiser"].get("generations") != generations:
+            termination = get_termination("n_gen", generations)
+            termination.perc = done / generations  # as pymoo's own update after generation `done`
+            self.algorithm.termination = termination
+            self.key = key
+            self.history = [replace(h, generations=generations) for h in self.history]
 
 
 def _with_defaults(key: dict) -> dict:
@@ -319,7 +329,7 @@ def _key_difference(a: dict, b: dict) -> list[str]:
     return out
 
 
-# --------------------------------------------------------------------------- driver
+# --------------------------------------------------------------------------- the front
 
 def _front(algorithm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Z, F, CV) of the algorithm's current optimum (feasible non-dominated or the
@@ -351,17 +361,9 @@ def _record(algorithm, spec, ideal, nadir, gens, model_runs, elapsed, t_eval, t_
     )
 
 
-def _solutions(spec, params, evaluation, algorithm, final_evaluator) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
-    """The final solutions with every reported quantity under its natural sign."""
-    opt = algorithm.opt
-    Z, F, CV = _front(algorithm)
-    X = to_design(Z)
-    K = len(X)
-    if K == 0:
-        return X, F, CV, []
-    order = np.lexsort(F.T[::-1])  # by the first objective, then the next
-    X, F, CV, Z = X[order], F[order], CV[order], Z[order]
-    opt = opt[order]
+def _stored_values(opt, K: int) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
+    """The reported quantities the search stored on the solutions (finite only), and
+    whether each one's reliability analysis converged (None: unknown)."""
     values: dict[str, np.ndarray] = {}
     for q in REPORTED:
         col = opt.get("q_" + q)
@@ -369,12 +371,44 @@ def _solutions(spec, params, evaluation, algorithm, final_evaluator) -> tuple[np
             col = np.asarray(col, float).reshape(-1)
             if col.shape == (K,) and np.all(np.isfinite(col)):
                 values[q] = col
+    conv = opt.get("q_reliability_converged")
+    conv = np.asarray(conv, float).reshape(-1) if conv is not None and np.asarray(conv).dtype != object else None
+    return values, conv
+
+
+def _solution_records(spec, limits, X, CV, values, conv) -> list[dict]:
+    """One record per solution: every reported quantity and every constraint, even those
+    the problem does not impose."""
+    K = len(X)
+    imposed = list(constraint_values(spec, values, limits))
+    h1, h2 = operational_constraints(values["static_tip_deflection"], values["omega1"], limits)
+    all_cons = {"h1": h1, "h2": h2}
+    if spec.reliability_constraint:
+        all_cons["reliability"] = spec.min_reliability - values["reliability"]
+    known = conv is not None and conv.shape == (K,)
+    return [{"design": [float(v) for v in X[k]], **{q: float(values[q][k]) for q in REPORTED},
+             "reliability_converged": bool(conv[k] == 1.0) if known and np.isfinite(conv[k]) else None,
+             "constraints": {name: float(v[k]) for name, v in all_cons.items()},
+             "imposed_constraints": imposed, "feasible": bool(CV[k] <= 0)}
+            for k in range(K)]
+
+
+def _solutions(spec, params, evaluation, algorithm, final_evaluator) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
+    """The final solutions (ordered by the first objective, then the next) with every
+    reported quantity under its natural sign; what the search did not compute is computed
+    by ``final_evaluator``."""
+    Z, F, CV = _front(algorithm)
+    X = to_design(Z)
+    K = len(X)
+    if K == 0:
+        return X, F, CV, []
+    order = np.lexsort(F.T[::-1])
+    X, F, CV = X[order], F[order], CV[order]
+    opt = algorithm.opt[order]
+    values, conv = _stored_values(opt, K)
     missing = [q for q in REPORTED if q not in values]
     if "reliability" in values and np.any(opt.get("reliability_skipped") == 1):
         missing.append("reliability")
-    # whether each solution's reliability analysis converged (None: unknown)
-    conv = opt.get("q_reliability_converged")
-    conv = np.asarray(conv, float).reshape(-1) if conv is not None and np.asarray(conv).dtype != object else None
     if missing:
         ev = final_evaluator if final_evaluator is not None else InProcessEvaluator(
             spec, params, evaluation, quantities=tuple(missing), skip_infeasible_reliability=False)
@@ -382,24 +416,58 @@ def _solutions(spec, params, evaluation, algorithm, final_evaluator) -> tuple[np
         values.update(check_quantities(raw, missing, K, X))
         if "reliability" in missing and "reliability_converged" in raw:
             conv = np.asarray(raw["reliability_converged"], float).reshape(-1)
-    cons = constraint_values(spec, values, params.limits)
-    # report every constraint, even those the problem does not impose
-    all_cons = {"h1": values["static_tip_deflection"] - params.limits.static_deflection,
-                "h2": params.limits.min_frequency - values["omega1"]}
-    if spec.reliability_constraint:
-        all_cons["reliability"] = spec.min_reliability - values["reliability"]
-    sols = []
-    for k in range(K):
-        s = {"design": [float(v) for v in X[k]]}
-        for q in REPORTED:
-            s[q] = float(values[q][k])
-        s["reliability_converged"] = (bool(conv[k] == 1.0) if conv is not None and conv.shape == (K,)
-                                      and np.isfinite(conv[k]) else None)
-        s["constraints"] = {name: float(v[k]) for name, v in all_cons.items()}
-        s["imposed_constraints"] = list(cons)
-        s["feasible"] = bool(CV[k] <= 0)
-        sols.append(s)
-    return X, F, CV, sols
+    return X, F, CV, _solution_records(spec, params.limits, X, CV, values, conv)
+
+
+# --------------------------------------------------------------------------- the run
+
+def _checked(params, evaluation, settings) -> tuple[ManipulatorParameters, EvaluationSettings, OptimiserSettings]:
+    for name, value, cls in (("params", params, ManipulatorParameters), ("evaluation", evaluation, EvaluationSettings),
+                             ("settings", settings, OptimiserSettings)):
+        if value is not None and not isinstance(value, cls):
+            raise ValueError(f"{name} must be of type {cls.__name__} (or None for the defaults), got {type(value).__name__}")
+    return params or ManipulatorParameters(), evaluation or EvaluationSettings(), settings or OptimiserSettings()
+
+
+def _resumed_state(ckpt: Path, pb: RBDOProblem, spec, settings, evaluation, params,
+                   resume_generations: bool) -> tuple[RunState, OptimiserSettings]:
+    """The state of the checkpoint of this same run (any other is refused), to run until
+    ``settings.generations`` or, with ``resume_generations``, its own total."""
+    state = RunState.from_checkpoint(load_checkpoint(ckpt, pb))
+    if resume_generations:  # continue the run as it was started, not to the default total
+        settings = replace(settings, generations=int(state.key["optimiser"]["generations"]))
+    key = _run_key(spec, settings, evaluation, params)
+    diff = [d for d in _key_difference(_with_defaults(state.key), key) if d != "optimiser.generations"]
+    if diff:
+        raise CheckpointError(f"checkpoint {ckpt} belongs to a different run (differs in {', '.join(diff)})")
+    state.extend_to(settings.generations, key, ckpt)
+    return state, settings
+
+
+def _fresh_state(pb: RBDOProblem, spec, settings, evaluation, params, objective_range) -> RunState:
+    ideal, nadir = objective_range if objective_range is not None else objective_bounds(spec, params, evaluation)
+    algorithm = make_algorithm(spec, settings)
+    algorithm.setup(pb, termination=get_termination("n_gen", settings.generations), seed=settings.seed, verbose=False)
+    return RunState(_run_key(spec, settings, evaluation, params), algorithm, [], np.asarray(ideal, float),
+                    np.asarray(nadir, float))
+
+
+def _generation(state: RunState, pb: RBDOProblem, spec, total: int, clock0: float) -> GenerationRecord:
+    """One ask / evaluate / tell step of the algorithm, recorded (``clock0``: the
+    ``perf_counter`` time at which the run, over its resumes, would have started)."""
+    algorithm = state.algorithm
+    t0 = time.perf_counter()
+    infills = algorithm.ask()
+    t1 = time.perf_counter()
+    algorithm.evaluator.eval(pb, infills, algorithm=algorithm)
+    t2 = time.perf_counter()
+    state.model_runs += int(np.sum(np.asarray(infills.get("model_runs"), float)))
+    algorithm.tell(infills=infills)
+    t3 = time.perf_counter()
+    rec = _record(algorithm, spec, state.ideal, state.nadir, total, state.model_runs,
+                  t3 - clock0, t2 - t1, (t1 - t0) + (t3 - t2))
+    state.history.append(rec)
+    return rec
 
 
 def optimise(
@@ -467,72 +535,44 @@ def optimise(
     spec = problem if isinstance(problem, ProblemSpec) else problem_spec(problem)
     if min_reliability is not None:
         spec = spec.with_min_reliability(min_reliability)
-    for name, value, cls in (("params", params, ManipulatorParameters), ("evaluation", evaluation, EvaluationSettings),
-                             ("settings", settings, OptimiserSettings)):
-        if value is not None and not isinstance(value, cls):
-            raise ValueError(f"{name} must be of type {cls.__name__} (or None for the defaults), got {type(value).__name__}")
-    params = params or ManipulatorParameters()
-    evaluation = evaluation or EvaluationSettings()
-    settings = settings or OptimiserSettings()
+    params, evaluation, settings = _checked(params, evaluation, settings)
     evaluator = evaluator if evaluator is not None else InProcessEvaluator(spec, params, evaluation)
     pb = RBDOProblem(spec, evaluator, params.limits)
-    key = _run_key(spec, settings, evaluation, params)
     ckpt = Path(checkpoint) if checkpoint is not None else None
     if resume and ckpt is None:
         raise ValueError("resume needs the checkpoint to resume from (checkpoint=...; in the CLI, --out DIR)")
-
     t_start = time.perf_counter()
     if ckpt is not None:
         ensure_key()
-    state = None
-    if resume and ckpt.exists():
-        state = load_checkpoint(ckpt, pb)
-        if resume_generations:  # continue the run as it was started, not to the default total
-            settings = replace(settings, generations=int(state["key"]["optimiser"]["generations"]))
-            key = _run_key(spec, settings, evaluation, params)
-        diff = [d for d in _key_difference(_with_defaults(state["key"]), key) if d != "optimiser.generations"]
-        if diff:
-            raise CheckpointError(f"checkpoint {ckpt} belongs to a different run (differs in {', '.join(diff)})")
-        _set_generations(state, key, settings.generations, ckpt)
-    if state is None:
-        ideal, nadir = objective_range if objective_range is not None else objective_bounds(spec, params, evaluation)
-        algorithm = make_algorithm(spec, settings)
-        algorithm.setup(pb, termination=get_termination("n_gen", settings.generations), seed=settings.seed, verbose=False)
-        state = {"format": CHECKPOINT_FORMAT, "key": key, "algorithm": algorithm, "history": [],
-                 "elapsed_s": 0.0, "model_runs": 0, "ideal": np.asarray(ideal, float), "nadir": np.asarray(nadir, float)}
-        resumed = False
+    resumed = bool(resume and ckpt.exists())
+    if resumed:
+        state, settings = _resumed_state(ckpt, pb, spec, settings, evaluation, params, resume_generations)
     else:
-        resumed = True
-    algorithm = state["algorithm"]
-    history: list[GenerationRecord] = state["history"]
-    ideal, nadir = state["ideal"], state["nadir"]
-    elapsed0 = state["elapsed_s"]
+        state = _fresh_state(pb, spec, settings, evaluation, params, objective_range)
+    clock0 = t_start - state.elapsed_s
     timings = {"setup_s": time.perf_counter() - t_start, "evaluation_s": 0.0, "pymoo_s": 0.0, "checkpoint_s": 0.0}
     status = "completed"
-    while algorithm.has_next():
+    while state.algorithm.has_next():
         if cancel is not None and cancel():
             status = "cancelled"
             break
-        t0 = time.perf_counter()
-        infills = algorithm.ask()
-        t1 = time.perf_counter()
-        algorithm.evaluator.eval(pb, infills, algorithm=algorithm)
-        t2 = time.perf_counter()
-        state["model_runs"] += int(np.sum(np.asarray(infills.get("model_runs"), float)))
-        algorithm.tell(infills=infills)
-        t3 = time.perf_counter()
-        rec = _record(algorithm, spec, ideal, nadir, settings.generations, state["model_runs"],
-                      elapsed0 + t3 - t_start, t2 - t1, (t1 - t0) + (t3 - t2))
-        history.append(rec)
-        state["elapsed_s"] = rec.elapsed_s
+        rec = _generation(state, pb, spec, settings.generations, clock0)
+        state.elapsed_s = rec.elapsed_s
         timings["evaluation_s"] += rec.evaluation_s
         timings["pymoo_s"] += rec.overhead_s
         if ckpt is not None:
-            save_checkpoint(ckpt, state, pb)
-            timings["checkpoint_s"] += time.perf_counter() - t3
+            t_ckpt = time.perf_counter()
+            save_checkpoint(ckpt, state.to_checkpoint(), pb)
+            timings["checkpoint_s"] += time.perf_counter() - t_ckpt
         if progress is not None:
             progress(rec)
+    return _result(state, spec, params, evaluation, settings, final_evaluator, status, resumed, timings, clock0)
+
+
+def _result(state: RunState, spec, params, evaluation, settings, final_evaluator, status: str, resumed: bool,
+            timings: dict, clock0: float) -> OptimisationResult:
     t_final = time.perf_counter()
+    algorithm = state.algorithm
     if not algorithm.is_initialized:  # cancelled before the first generation
         X, F, CV, sols = np.empty((0, 3)), np.empty((0, spec.n_obj)), np.empty(0), []
     else:
@@ -540,8 +580,6 @@ def optimise(
     timings["final_s"] = time.perf_counter() - t_final
     return OptimisationResult(
         problem=spec, settings=settings, evaluation=evaluation, designs=X, F=F, CV=CV, solutions=sols,
-        history=list(history), evaluations=int(algorithm.evaluator.n_eval),
-        model_runs=int(state["model_runs"]),
-        elapsed_s=float(elapsed0 + time.perf_counter() - t_start), status=status,
-        ideal=ideal, nadir=nadir, resumed=resumed, params=params.to_dict(), timings=timings,
-    )
+        history=list(state.history), evaluations=int(algorithm.evaluator.n_eval), model_runs=int(state.model_runs),
+        elapsed_s=float(time.perf_counter() - clock0), status=status, ideal=state.ideal, nadir=state.nadir,
+        resumed=resumed, params=params.to_dict(), timings=timings)

@@ -43,17 +43,15 @@ from typing import Callable, Mapping
 import numpy as np
 from pymoo.core.problem import Problem
 
+from flexrbo_ros.model.objectives import QUANTITY_UNITS, operational_constraints
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, Limits
 
-#: quantity -> (sense, unit, label for plots)
+#: quantity -> (sense, unit, label for plots); units as :data:`QUANTITY_UNITS`, R_f is [-]
 QUANTITIES: dict[str, tuple[str, str, str]] = {
-    "actuator_power": ("min", "W", "Pot [W]"),
-    "mass": ("min", "kg", "m [kg]"),
-    "sigma_omega1": ("min", "rad/s", r"$\sigma_{\omega_1}$ [rad/s]"),
-    "reliability": ("max", "-", r"$R_f$ [-]"),
-    "static_tip_deflection": ("min", "m", r"$y_t$ [m]"),
-    "omega1": ("max", "rad/s", r"$\omega_1$ [rad/s]"),
-}
+    q: (sense, QUANTITY_UNITS.get(q, "-"), f"{label} [{QUANTITY_UNITS.get(q, '-')}]")
+    for q, sense, label in (("actuator_power", "min", "Pot"), ("mass", "min", "m"),
+                            ("sigma_omega1", "min", r"$\sigma_{\omega_1}$"), ("reliability", "max", "$R_f$"),
+                            ("static_tip_deflection", "min", "$y_t$"), ("omega1", "max", r"$\omega_1$"))}
 #: every quantity a result reports per solution (the columns of solutions.csv), in this order
 REPORTED = ("mass", "actuator_power", "sigma_omega1", "reliability", "static_tip_deflection", "omega1")
 #: the paper's minimum reliabilities R(l) (Table 4)
@@ -221,8 +219,7 @@ def constraint_values(spec: ProblemSpec, q: Mapping[str, np.ndarray], limits: Li
     """Raw constraint values (feasible when <= 0): h1 [m], h2 [rad/s], reliability [-]."""
     out = {}
     if spec.operational_constraints:
-        out["h1"] = q["static_tip_deflection"] - limits.static_deflection
-        out["h2"] = limits.min_frequency - q["omega1"]
+        out["h1"], out["h2"] = operational_constraints(q["static_tip_deflection"], q["omega1"], limits)
     if spec.reliability_constraint:
         if "reliability" in q:
             out["reliability"] = spec.min_reliability - q["reliability"]

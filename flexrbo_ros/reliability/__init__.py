@@ -15,7 +15,8 @@ values, ``g >= 0`` safe. Pure numpy/scipy, no rclpy.
 """
 
 from flexrbo_ros.reliability.form import form, form_batch
-from flexrbo_ros.reliability.limit_state import METHODS, ManipulatorLimitState, design_reliability
+from flexrbo_ros.reliability.limit_state import ManipulatorLimitState, design_reliability
+from flexrbo_ros.reliability.methods import METHODS
 from flexrbo_ros.reliability.result import FormResult, SamplingResult
 from flexrbo_ros.reliability.sampling import (
     importance_sampling,

@@ -30,17 +30,15 @@ from typing import Any
 import numpy as np
 
 from flexrbo_ros.model.dynamics import FIDELITIES, check_model_options, tip_vibration
+from flexrbo_ros.reliability.methods import DEFAULT_SAMPLES, METHODS, SAMPLING_METHODS
 from flexrbo_ros.model.parameters import ManipulatorParameters, validate_designs
 from flexrbo_ros.model.uncertainty import UNCERTAINTY_MODES, UncertaintyModel
 from flexrbo_ros.reliability.form import FORM_OPTIONS, check_options, form_batch
 from flexrbo_ros.reliability.result import FormResult, SamplingResult
 from flexrbo_ros.reliability.sampling import DEFAULT_MAX_COV, importance_sampling_batch, monte_carlo_batch
 
-__all__ = ["ManipulatorLimitState", "design_reliability", "METHODS", "FORM_DEFAULTS"]
+__all__ = ["ManipulatorLimitState", "design_reliability", "METHODS", "SAMPLING_METHODS", "FORM_DEFAULTS"]
 
-#: methods of :func:`design_reliability`: FORM, plain Monte Carlo, Latin hypercube MCS
-#: (the paper's), importance sampling around the FORM design point.
-METHODS = ("form", "mcs", "lhs", "is")
 #: FORM options used for the manipulator unless overridden (see the module docstring);
 #: :attr:`ManipulatorLimitState.form_options` adds ``g_scale = delta_u``, the complete set
 #: to pass to :func:`~flexrbo_ros.reliability.form` for ``ls.for_design(k)``.
@@ -48,8 +46,6 @@ FORM_DEFAULTS: dict[str, Any] = {
     "fd_scheme": "central", "fd_step": 0.1, "tol": 5e-4, "stationarity_tol": 3e-3,
     "step_tol": 1e-3, "beta_max": 7.0, "speculative": True, "projection": True,
 }
-#: default number of samples per design of the sampling methods (the paper's Table 2).
-DEFAULT_SAMPLES = {"mcs": 15000, "lhs": 15000, "is": 2000}
 
 Result = FormResult | SamplingResult
 
