@@ -85,7 +85,7 @@ def main() -> int:
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.node import Node
 
-    from flexrbo_ros.nodes.optimiser_node import PoolSettings, RemoteEvaluator, ServerPool
+    from flexrbo_ros.nodes.server_pool import PoolSettings, RemoteEvaluator, ServerPool
     from flexrbo_ros.nodes.work_split import balanced_chunks
 
     spec = problem_spec("II-d")
@@ -116,8 +116,8 @@ def main() -> int:
 
         variants = {
             "local": local,
-            "one": RemoteEvaluator(pool1, spec, EvaluationSettings(), n_chunks=1),
-            "two": RemoteEvaluator(pool2, spec, EvaluationSettings(), n_chunks=2),
+            "one": RemoteEvaluator(spec, settings=EvaluationSettings(), pool=pool1, n_chunks=1),
+            "two": RemoteEvaluator(spec, settings=EvaluationSettings(), pool=pool2, n_chunks=2),
         }
         for f in variants.values():  # warm-up: imports and caches in every process
             f(pops[0])

@@ -37,7 +37,6 @@ import os
 import sys
 import threading
 import time
-from dataclasses import replace
 from typing import Any, Callable
 
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -47,59 +46,32 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from flexrbo_interfaces.msg import Objectives
-from flexrbo_ros.model import parallel
 from flexrbo_interfaces.srv import EvaluateDesigns, EvaluateReliability
+from flexrbo_ros.model import parallel
+from flexrbo_ros.service import answers, queries
+from flexrbo_ros.service.declarations import (EVALUATE_DESIGNS, EVALUATE_RELIABILITY, NAMESPACE, RELIABILITY,
+                                              RELIABILITY_NODE, ServiceDefaults)
+from flexrbo_ros.service.evaluate import evaluate_designs, evaluate_reliability
 
-from . import backend
-from . import conversions as cv
-from .rosutil import NAMESPACE, declare, fill, model_parameters, set_result, spin_node, string_array
+from .rosutil import declare_options, fill, model_parameters, set_result, spin_node
 
-NODE_NAME = "reliability"
 #: depth of the services' request (and response) queues
 SERVICE_QUEUE = 1000
-_DEFAULTS = cv.ServiceDefaults()
-
-
 #: sampling requests of at least this many model runs are logged when they start
 LONG_REQUEST = 100_000
+#: the parameters that make up the request defaults and limits
+_DEFAULTS_FIELDS = tuple(f for f in RELIABILITY_NODE.names if f in ServiceDefaults.__dataclass_fields__)
+
 
 class ReliabilityNode(Node):
     """Serves EvaluateReliability and EvaluateDesigns; see the module docstring."""
 
     def __init__(self, **kwargs: Any):
-        super().__init__(NODE_NAME, namespace=NAMESPACE, **kwargs)
-        d = _DEFAULTS
-        declare(self, "method", d.method, "default reliability method: form | mcs | lhs | is",
-                constraints="one of form, mcs, lhs, is")
-        declare(self, "samples", d.samples, "default samples per design of mcs/lhs/is (0: the library's, "
-                "15000 for mcs/lhs, 2000 for is)", lo=0, hi=10**9)
-        declare(self, "seed", d.seed, "default seed of the reliability samples", lo=0)
-        declare(self, "fidelity", d.fidelity, "default model of the limit state: linear | nonlinear",
-                constraints="one of linear, nonlinear")
-        declare(self, "uncertainty", d.uncertainty, "default uncertainty model: lumped | field",
-                constraints="one of lumped, field")
-        declare(self, "sigma_samples", d.sigma_samples, "default n_s, samples of sigma_omega1", lo=2, hi=10**9)
-        declare(self, "sigma_seed", d.sigma_seed, "default seed of the sigma_omega1 samples", lo=0)
-        # the limits protect the server from its clients: set at start-up (parameter file or
-        # --ros-args), not by any client through ~/set_parameters
-        declare(self, "max_samples", d.max_samples, "most samples per design a request may ask for", lo=2,
-                read_only=True)
-        declare(self, "max_designs", d.max_designs, "most designs in one EvaluateDesigns request", lo=1,
-                read_only=True)
-        declare(self, "max_total_samples", d.max_total_samples, "most designs x samples (model runs) in one request; a "
-                "nonlinear run counts 500 linear ones, a FORM analysis 50 runs", lo=2,
-                read_only=True)
-        self.max_concurrent = declare(self, "max_concurrent", 2, "evaluations computed at the same time "
-                                      "(threads); more requests wait, refusals never do", read_only=True, lo=1, hi=64)
-        self.model_threads = declare(self, "model_threads", 1, "threads of each large model call of this process "
-                                     "(1: several workers share the cores; raise it for a lone worker)",
-                                     read_only=True, lo=1, hi=256)
-        parallel.set_threads(self.model_threads)
-        model_file = declare(self, "model_file", "", "YAML file of model parameters (as --params); empty: defaults",
-                             read_only=True)
-        declare(self, "model_overrides", [], "model parameter overrides group.name=value (as --set)",
-                read_only=True)
-        self.params = model_parameters(model_file, string_array(self, "model_overrides"))
+        super().__init__(RELIABILITY, namespace=NAMESPACE, **kwargs)
+        values = declare_options(self, RELIABILITY_NODE)
+        self.max_concurrent = values["max_concurrent"]
+        parallel.set_threads(values["model_threads"])
+        self.params = model_parameters(self)
         self.defaults = self._defaults_from({})
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
@@ -115,22 +87,19 @@ class ReliabilityNode(Node):
         # a deep request queue: the default (keep last 10) drops requests of a burst
         # (many clients at once, or one client sending many) before they are taken
         qos = QoSProfile(depth=SERVICE_QUEUE, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_service(EvaluateReliability, "~/evaluate_reliability", self._on_evaluate_reliability,
+        self.create_service(EvaluateReliability, f"~/{EVALUATE_RELIABILITY}", self._on_evaluate_reliability,
                             qos_profile=qos, callback_group=group)
-        self.create_service(EvaluateDesigns, "~/evaluate_designs", self._on_evaluate_designs, qos_profile=qos,
+        self.create_service(EvaluateDesigns, f"~/{EVALUATE_DESIGNS}", self._on_evaluate_designs, qos_profile=qos,
                             callback_group=group)
-        self.get_logger().info(f"serving {self.get_fully_qualified_name()}/evaluate_reliability and "
-                               f".../evaluate_designs (defaults: {self.defaults.method}, {self.defaults.fidelity}, "
+        self.get_logger().info(f"serving {self.get_fully_qualified_name()}/{EVALUATE_RELIABILITY} and "
+                               f".../{EVALUATE_DESIGNS} (defaults: {self.defaults.method}, {self.defaults.fidelity}, "
                                f"{self.defaults.uncertainty}; {self.max_concurrent} at a time)")
 
     # -- parameters -------------------------------------------------------------------
-    _FIELDS = ("method", "samples", "seed", "fidelity", "uncertainty", "sigma_samples", "sigma_seed",
-               "max_samples", "max_designs", "max_total_samples")
-
-    def _defaults_from(self, changes: dict[str, Any]) -> cv.ServiceDefaults:
-        values = {name: self.get_parameter(name).value for name in self._FIELDS}
-        values.update({k: v for k, v in changes.items() if k in self._FIELDS})
-        return replace(_DEFAULTS, **values).validate()
+    def _defaults_from(self, changes: dict[str, Any]) -> ServiceDefaults:
+        values = {name: self.get_parameter(name).value for name in _DEFAULTS_FIELDS}
+        values.update({k: v for k, v in changes.items() if k in _DEFAULTS_FIELDS})
+        return ServiceDefaults(**values)
 
     def _on_set_parameters(self, params):
         try:
@@ -163,7 +132,7 @@ class ReliabilityNode(Node):
         self._pool.submit(fn, *args).add_done_callback(finished)
         return await done
 
-    def _log_if_long(self, what: str, q: cv.ReliabilityQuery) -> None:
+    def _log_if_long(self, what: str, q: queries.ReliabilityQuery) -> None:
         """Say when a sampling request of at least LONG_REQUEST model runs starts (an
         operator sees why the worker is busy)."""
         runs = len(q.designs) * (q.samples or 0)
@@ -179,18 +148,18 @@ class ReliabilityNode(Node):
     async def _on_evaluate_reliability(self, request, response):
         d = request.design
         try:
-            query = cv.reliability_query([d.hub_inertia, d.thickness, d.width], request.method, request.samples,
+            query = queries.reliability_query([d.hub_inertia, d.thickness, d.width], request.method, request.samples,
                                          request.seed, request.fidelity, request.uncertainty,
                                          defaults=self.defaults, params=self.params)
-        except cv.RequestError as exc:
+        except queries.RequestError as exc:
             self._refused("evaluate_reliability", str(exc))
-            return fill(response, cv.refusal_reliability_fields(str(exc), request.method))
+            return fill(response, answers.refusal_reliability_fields(str(exc), request.method))
         self._log_if_long("evaluate_reliability", query)
         try:
-            fields = await self._compute(backend.evaluate_reliability, query, self.params)
+            fields = await self._compute(evaluate_reliability, query, self.params)
         except Exception as exc:  # the library refused (ValueError) or failed: answer, keep serving
             self._refused("evaluate_reliability", f"{type(exc).__name__}: {exc}")
-            return fill(response, cv.refusal_reliability_fields(f"evaluation failed: {exc}", query.method))
+            return fill(response, answers.refusal_reliability_fields(f"evaluation failed: {exc}", query.method))
         with self._lock:
             self.served += 1
         return fill(response, fields)
@@ -199,12 +168,12 @@ class ReliabilityNode(Node):
         t0 = time.perf_counter()
         try:
             designs = [[d.hub_inertia, d.thickness, d.width] for d in request.designs]
-            query = cv.designs_query(
+            query = queries.designs_query(
                 designs if designs else [], bool(request.compute_reliability), request.method, request.samples,
                 request.seed, request.fidelity, request.uncertainty, request.sigma_samples, request.sigma_seed,
                 list(request.quantities), bool(request.skip_infeasible_reliability),
                 defaults=self.defaults, params=self.params)
-        except cv.RequestError as exc:
+        except queries.RequestError as exc:
             self._refused("evaluate_designs", str(exc))
             response.success = False
             response.message = str(exc)
@@ -212,7 +181,7 @@ class ReliabilityNode(Node):
         if query.compute_reliability:
             self._log_if_long("evaluate_designs", query.reliability)
         try:
-            records = await self._compute(backend.evaluate_designs, query, self.params)
+            records = await self._compute(evaluate_designs, query, self.params)
         except Exception as exc:
             self._refused("evaluate_designs", f"{type(exc).__name__}: {exc}")
             response.success = False

@@ -1,12 +1,9 @@
 """Small rclpy helpers shared by the nodes and the ``flexrbo up/call/echo/demo`` commands.
 
-- :func:`declare` -- a parameter with its descriptor (description, read-only, range);
-- :func:`fill` / :func:`to_dict` -- message fields from / to plain dicts (what
-  ``rosidl_runtime_py`` does on a full ROS install; it is not on PyPI);
+- :func:`declare` / :func:`declare_options` -- parameters with their descriptors, from their
+  declarations (:mod:`flexrbo_ros.options`);
 - :func:`spin_node` -- the ``main`` of a node: init, executor, clean stop on SIGINT and
   SIGTERM, shutdown;
-- :func:`local_discovery_default` -- keep DDS discovery on this machine unless the user
-  chose otherwise;
 - :func:`model_parameters` -- the model parameters of the ``model_file`` and
   ``model_overrides`` node parameters, read the way ``--params``/``--set`` are.
 
@@ -19,10 +16,9 @@ from __future__ import annotations
 import array
 import math
 import os
-import signal
 import sys
 import time
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 import rclpy
@@ -33,59 +29,64 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from flexrbo_ros.allocator import keep_freed_memory
-
-#: the namespace of the suite (REP 2001-style: one namespace per application)
-NAMESPACE = "/flexrbo"
-#: the service types the optimiser discovers reliability servers by
-EVALUATE_DESIGNS_TYPE = "flexrbo_interfaces/srv/EvaluateDesigns"
+from flexrbo_ros.signals import install_stop_signals
+from flexrbo_ros.model.parameters import ManipulatorParameters, parameters_from
+from flexrbo_ros.options import Option
+from flexrbo_ros.service.messages import fill, to_dict  # noqa: F401 - the nodes' message helpers
 
 _PTYPES = {
     bool: ParameterType.PARAMETER_BOOL,
     int: ParameterType.PARAMETER_INTEGER,
     float: ParameterType.PARAMETER_DOUBLE,
     str: ParameterType.PARAMETER_STRING,
+    list: ParameterType.PARAMETER_STRING_ARRAY,
 }
 
 
-def declare(node: Node, name: str, default: Any, description: str, *, read_only: bool = False,
-            lo: float | None = None, hi: float | None = None, constraints: str = "") -> Any:
-    """Declare ``name`` with a descriptor and return its value.
+def descriptor(opt: Option) -> ParameterDescriptor:
+    """The ROS parameter descriptor of an option: its type, description (help, unit),
+    read-only flag and range (widened to the option's ``unset`` value, which a parameter
+    may hold like a message field: ``-1`` for a seed means the default)."""
+    desc = ParameterDescriptor(name=opt.name, description=opt.describe(default=False), read_only=opt.read_only,
+                               additional_constraints=opt.bounds() if opt.choices else "", type=_PTYPES[opt.type])
+    if opt.type in (int, float) and (opt.lo is not None or opt.hi is not None):
+        lo = opt.lo if opt.unset is None or opt.lo is None else min(opt.lo, opt.unset)
+        if opt.type is int:
+            desc.integer_range = [IntegerRange(from_value=int(lo if lo is not None else -(2**63)),
+                                               to_value=int(opt.hi if opt.hi is not None else 2**63 - 1), step=0)]
+        else:
+            desc.floating_point_range = [FloatingPointRange(
+                from_value=float(lo if lo is not None else -math.inf),
+                to_value=float(opt.hi if opt.hi is not None else math.inf), step=0.0)]
+    return desc
 
-    ``default`` fixes the type; ``[]`` or a list of str declares a string array. ``lo``/
-    ``hi`` become the descriptor's integer or floating-point range (enforced by rclpy).
-    """
-    desc = ParameterDescriptor(name=name, description=description, read_only=read_only,
-                               additional_constraints=constraints)
-    if isinstance(default, list):
+
+def declare(node: Node, opt: Option) -> Any:
+    """Declare the parameter ``opt`` with its :func:`descriptor`; returns its value."""
+    desc = descriptor(opt)
+    if opt.type is list:
         # rclpy cannot declare a string array with an empty default (it types [] as a
         # byte array), and an uninitialised parameter makes ~/get_parameters answer
         # nothing at all (ros2 param dump fails): declare it by type, give it the default
         # if no override set it, and only then make it read-only
-        desc.type = ParameterType.PARAMETER_STRING_ARRAY
-        writable = ParameterDescriptor(name=name, description=description, read_only=False,
-                                       additional_constraints=constraints, type=desc.type)
-        p = node.declare_parameter(name, Parameter.Type.STRING_ARRAY, writable)  # rclpy keeps this object
+        writable = ParameterDescriptor(name=opt.name, description=desc.description, read_only=False,
+                                       additional_constraints=desc.additional_constraints, type=desc.type)
+        p = node.declare_parameter(opt.name, Parameter.Type.STRING_ARRAY, writable)  # rclpy keeps this object
         try:
             value = p.value
         except ParameterUninitializedException:
             value = None
         if value is None:
-            node.set_parameters([Parameter(name, Parameter.Type.STRING_ARRAY, [str(v) for v in default])])
-        if read_only:
-            node.set_descriptor(name, desc)
-        return list(default) if value is None else list(value)
-    desc.type = _PTYPES[type(default)]
-    if lo is not None or hi is not None:
-        if isinstance(default, bool):
-            raise TypeError("no range for a bool parameter")
-        if isinstance(default, int):
-            desc.integer_range = [IntegerRange(from_value=int(lo if lo is not None else -(2**63)),
-                                               to_value=int(hi if hi is not None else 2**63 - 1), step=0)]
-        else:
-            desc.floating_point_range = [FloatingPointRange(from_value=float(lo if lo is not None else -math.inf),
-                                                            to_value=float(hi if hi is not None else math.inf),
-                                                            step=0.0)]
-    return node.declare_parameter(name, default, desc).value
+            node.set_parameters([Parameter(opt.name, Parameter.Type.STRING_ARRAY, [str(v) for v in opt.default])])
+        if opt.read_only:
+            node.set_descriptor(opt.name, desc)
+        return list(opt.default) if value is None else list(value)
+    return node.declare_parameter(opt.name, opt.default, desc).value
+
+
+def declare_options(node: Node, options: Iterable[Option]) -> dict[str, Any]:
+    """Declare every option as a parameter; their values by name."""
+    return {opt.name: declare(node, opt) for opt in options}
 
 
 def string_array(node: Node, name: str) -> list[str]:
@@ -101,80 +102,11 @@ def set_result(ok: bool, reason: str = "") -> SetParametersResult:
     return SetParametersResult(successful=ok, reason=reason)
 
 
-# ----------------------------------------------------------------------------- messages
-def fill(msg: Any, fields: Mapping[str, Any]) -> Any:
-    """Set ``msg``'s fields from a dict (nested dicts for nested messages); float lists
-    are assigned whole (fast path of rclpy's array setters)."""
-    types = msg.get_fields_and_field_types()
-    for key, value in fields.items():
-        if key not in types:
-            raise KeyError(f"{type(msg).__name__} has no field {key!r}")
-        if isinstance(value, dict):  # not typing.Mapping: its isinstance check was most of fill's time
-            fill(getattr(msg, key), value)
-        elif types[key].startswith("sequence<double") and not isinstance(value, array.array):
-            setattr(msg, key, array.array("d", [float(v) for v in value]))
-        else:
-            setattr(msg, key, value)
-    return msg
-
-
-def to_dict(msg: Any) -> Any:
-    """A message as plain Python (its own field names; arrays as lists)."""
-    if hasattr(msg, "get_fields_and_field_types"):
-        return {name: to_dict(getattr(msg, name)) for name in msg.get_fields_and_field_types()}
-    if isinstance(msg, (list, tuple, array.array, np.ndarray)):
-        return [to_dict(v) for v in msg]
-    if isinstance(msg, np.generic):
-        return msg.item()
-    return msg
-
-
-def json_safe(value: Any) -> Any:
-    """Non-finite floats to None, recursively (strict JSON)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [json_safe(v) for v in value]
-    return value
-
-
 # ----------------------------------------------------------------------------- processes
-def local_discovery_default(env: dict | None = None) -> dict:
-    """Keep DDS discovery on this machine unless ROS_AUTOMATIC_DISCOVERY_RANGE is set."""
-    env = os.environ if env is None else env
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy; the range supersedes it
-    return env
-
-
-def model_parameters(model_file: str, overrides: Sequence[str]):
-    """ManipulatorParameters from a YAML file and ``group.name=value`` overrides, exactly
-    as ``--params``/``--set`` of the in-process commands read them."""
-    import argparse
-
-    from flexrbo_ros.cli.common import model_parameters as from_args
-
-    return from_args(argparse.Namespace(params=model_file or None, overrides=list(overrides)))
-
-
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
-def install_stop_signals() -> None:
-    """SIGINT and SIGTERM raise KeyboardInterrupt in the main thread.
-
-    Used instead of rclpy's own SIGINT handler (``SignalHandlerOptions.NO``): rclpy's
-    handler shuts the context down while callbacks may still be running, and a timer
-    that publishes after that fails with "publisher's context is invalid". Raising in the
-    main thread instead stops the spin loop first; the node is destroyed and rclpy shut
-    down after it. The spin loops wake at least every :data:`SPIN_PERIOD` seconds so
-    that the signal is handled promptly (Python runs signal handlers between bytecodes,
-    not inside ``rcl_wait``)."""
-    signal.signal(signal.SIGINT, _raise_interrupt)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+def model_parameters(node: Node) -> ManipulatorParameters:
+    """The model parameters of the declared ``model_file`` and ``model_overrides``
+    parameters, read exactly as ``--params``/``--set`` of the in-process commands."""
+    return parameters_from(node.get_parameter("model_file").value or None, string_array(node, "model_overrides"))
 
 
 #: longest wait inside one spin_once of the main loops [s]
@@ -256,59 +188,3 @@ def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence
             if rclpy.ok():
                 rclpy.shutdown()
     return code
-
-
-class Session:
-    """``with Session("flexrbo_call") as node:`` -- rclpy initialised, one node, a
-    single-threaded executor spun by :meth:`wait`; everything shut down on exit.
-
-    For the short-lived CLI clients (``flexrbo call``, ``echo``, ``demo``): discovery
-    stays on this machine unless the environment says otherwise."""
-
-    def __init__(self, name: str, namespace: str = NAMESPACE):
-        self.name = name
-        self.namespace = namespace
-        self.node: Node | None = None
-        self.executor: SingleThreadedExecutor | None = None
-
-    def __enter__(self) -> "Session":
-        from rclpy.exceptions import InvalidNamespaceException
-        from rclpy.validate_namespace import validate_namespace
-
-        local_discovery_default()
-        ns = self.namespace.strip()
-        self.namespace = ns if ns.startswith("/") else "/" + ns  # relative: from the root, as ROS resolves it
-        try:
-            validate_namespace(self.namespace)
-        except InvalidNamespaceException:
-            raise ValueError(f"invalid namespace {self.namespace!r}: a ROS namespace is /name[/name...], "
-                             f"names of letters, digits and _, not starting with a digit") from None
-        init([sys.argv[0] if sys.argv else "flexrbo"])
-        self.node = Node(self.name, namespace=self.namespace)
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        try:
-            if self.executor is not None:
-                self.executor.shutdown(timeout_sec=1.0)
-            if self.node is not None:
-                self.node.destroy_node()
-        finally:
-            if rclpy.ok():
-                rclpy.shutdown()
-
-    def wait(self, future, timeout: float | None) -> bool:
-        """Spin until ``future`` is done or ``timeout`` seconds pass (None: no limit); True
-        if done. Spins in slices of :data:`SPIN_PERIOD`, so Ctrl-C is handled at once."""
-        deadline = None if timeout is None else time.monotonic() + timeout
-        while not future.done():
-            left = SPIN_PERIOD if deadline is None else min(SPIN_PERIOD, deadline - time.monotonic())
-            if left <= 0:
-                break
-            self.executor.spin_until_future_complete(future, timeout_sec=left)
-        return future.done()
-
-    def spin_once(self, timeout: float) -> None:
-        self.executor.spin_once(timeout_sec=timeout)

@@ -44,13 +44,12 @@ from visualization_msgs.msg import Marker
 
 from flexrbo_interfaces.msg import TipState
 
-from flexrbo_ros.model.parameters import Design, ParameterError
+from flexrbo_ros.model.parameters import Design, ParameterError, validate_designs
+from flexrbo_ros.service.declarations import NAMESPACE, SIMULATOR, SIMULATOR_NODE
 
-from . import conversions as cv
-from .rosutil import NAMESPACE, declare, model_parameters, set_result, spin_node, string_array
+from .rosutil import declare_options, model_parameters, set_result, spin_node
 from .sim_core import SimulatorCore, SimulatorSettings, link_points
 
-NODE_NAME = "simulator"
 JOINT = "hub_joint"
 #: at most this much simulation time is computed per timer tick; beyond it the simulator
 #: falls behind real time (it never tries to catch up by more)
@@ -61,38 +60,10 @@ class SimulatorNode(Node):
     """See the module docstring."""
 
     def __init__(self, **kwargs: Any):
-        super().__init__(NODE_NAME, namespace=NAMESPACE, **kwargs)
-        s = SimulatorSettings()
-        s.dt = 1e-3  # ~14 steps per period of omega_1 ~ 450 rad/s; delta within 0.05 % of dt = 2.5e-4
-        s.publish_every = 10
-        declare(self, "real_time_factor", 1.0, "simulated seconds per wall-clock second", lo=1e-3, hi=100.0)
-        declare(self, "update_rate", 50.0, "timer rate [Hz] at which the simulation catches up with the "
-                "wall clock", read_only=True, lo=1.0, hi=1000.0)
-        declare(self, "dt", s.dt, "integration step [s] (rounded so that whole steps fill a run)",
-                read_only=True, lo=1e-5, hi=1e-2)
-        declare(self, "publish_every", s.publish_every, "publish a sample every this many steps", lo=1, hi=10**6)
-        declare(self, "repeat", True, "start the next run of the manoeuvre when one ends")
-        declare(self, "random_parameters", False, "draw the uncertain inputs at random for each run (seeded)")
-        declare(self, "seed", 0, "seed of the per-run draws (run k uses [seed, k])", lo=0)
-        declare(self, "uncertainty", "lumped", "model of the drawn inputs: lumped | field",
-                constraints="one of lumped, field")
-        declare(self, "torque_timeout", 0.5, "[s] of simulation time a torque command stays applied", lo=0.0, hi=3600.0)
-        declare(self, "max_torque_command", s.max_torque_command, "[N m] torque commands are clipped to +- this "
-                "(the default manoeuvre's peak torque is about 1 N m)", lo=1e-9, hi=1e6)
-        declare(self, "design.hub_inertia", s.design.hub_inertia, "I_m1 [kg m^2] (applies from the next run)",
-                lo=1e-9, hi=cv.MAX_HUB_INERTIA)
-        declare(self, "design.thickness", s.design.thickness, "h [m] (applies from the next run)", lo=1e-6, hi=1.0)
-        declare(self, "design.width", s.design.width, "b [m] (applies from the next run)", lo=1e-6, hi=1.0)
-        self.frame_id = declare(self, "frame_id", "base_link", "base frame of tip_position and link_marker",
-                                read_only=True)
-        declare(self, "marker_deflection_scale", 1.0, "display magnification of the deflection in link_marker",
-                lo=0.0, hi=1e4)
-        declare(self, "marker_points_per_element", 8, "points per finite element in link_marker",
-                read_only=True, lo=1, hi=100)
-        model_file = declare(self, "model_file", "", "YAML file of model parameters (as --params)", read_only=True)
-        declare(self, "model_overrides", [], "model parameter overrides group.name=value (as --set)",
-                read_only=True)
-        params = model_parameters(model_file, string_array(self, "model_overrides"))
+        super().__init__(SIMULATOR, namespace=NAMESPACE, **kwargs)
+        values = declare_options(self, SIMULATOR_NODE)
+        self.frame_id = values["frame_id"]
+        params = model_parameters(self)
         self.core = SimulatorCore(self._settings(SimulatorSettings(params=params), {}))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
@@ -119,7 +90,7 @@ class SimulatorNode(Node):
     def _settings(self, base: SimulatorSettings, changes: dict[str, Any]) -> SimulatorSettings:
         v = lambda n: self._value(changes, n)  # noqa: E731
         design = [v("design.hub_inertia"), v("design.thickness"), v("design.width")]
-        cv.check_designs(design, base.params, 1)
+        validate_designs([design], base.params)
         out = SimulatorSettings(
             params=base.params, design=Design(*design), dt=v("dt"), publish_every=v("publish_every"),
             repeat=v("repeat"), random_parameters=v("random_parameters"), seed=v("seed"),

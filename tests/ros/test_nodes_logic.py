@@ -12,7 +12,7 @@ import pytest
 from flexrbo_ros.model.dynamics import build_system
 from flexrbo_ros.model.nonlinear_response import integrate
 from flexrbo_ros.model.parameters import Design, ManipulatorParameters
-from flexrbo_ros.nodes import conversions as cv
+from flexrbo_ros import service as cv
 from flexrbo_ros.nodes.sim_core import (MAX_DIVERGED_RUNS, SimulatorCore, SimulatorSettings, link_points, run_draw,
                                         run_grid)
 from flexrbo_ros.nodes.optimiser_node import OptimiserNode
@@ -371,20 +371,22 @@ def test_solution_fields_of_the_result_json():
 
 # ----------------------------------------------------------------------------- config
 def test_config_file_lists_every_parameter_with_its_default():
-    """config/flexrbo.yaml lists every declared parameter of every node and nothing else
-    (a parameter added to a node but not to the file fails here)."""
-    import re
+    """config/flexrbo.yaml lists every declared parameter of every node and nothing else,
+    with its declared default (tests/test_declarations.py checks it is the generated file)."""
     from pathlib import Path
 
     import yaml
 
+    from flexrbo_ros.service.declarations import CONFIG_SECTIONS, MODEL_OPTIONS
+
     repo = Path(__file__).resolve().parents[2]
     cfg = yaml.safe_load((repo / "config" / "flexrbo.yaml").read_text())
     shared = set(cfg["/**"]["ros__parameters"]) | {"model_overrides"}  # commented out: a string array
-    for node, section in (("simulator_node", "/flexrbo/simulator"), ("reliability_node", "/flexrbo/reliability"),
-                          ("optimiser_node", "/flexrbo/optimiser")):
-        src = (repo / "flexrbo_ros" / "nodes" / f"{node}.py").read_text()
-        declared = set(re.findall(r'declare\(self, "([^"]+)"', src))
+    for section, options in CONFIG_SECTIONS.items():
+        declared = set(options.names)
         listed = set(cfg[section]["ros__parameters"]) | shared
-        assert declared and declared <= listed, (node, sorted(declared - listed))
-        assert not set(cfg[section]["ros__parameters"]) - declared, (node, "listed but not declared")
+        assert declared and declared <= listed, (section, sorted(declared - listed))
+        assert not set(cfg[section]["ros__parameters"]) - declared, (section, "listed but not declared")
+        for o in options:
+            if o.name not in MODEL_OPTIONS.names:
+                assert cfg[section]["ros__parameters"][o.name] == o.default, (section, o.name)

@@ -22,7 +22,7 @@ SERVER = "/flexrbo/reliability_1"
 def test_service_answers_equal_in_process_answers(ros_env, nodes):
     from flexrbo_interfaces.srv import EvaluateDesigns, EvaluateReliability
 
-    from flexrbo_ros.nodes import conversions as cv
+    from flexrbo_ros import service as cv
     from flexrbo_ros.nodes.rosutil import to_dict
 
     nodes("reliability_node", env=ros_env, name="reliability_1")

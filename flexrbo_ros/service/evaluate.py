@@ -1,0 +1,74 @@
+"""The reliability services' calls into the library, one function per service.
+
+These are the ONLY places a reliability node computes anything, and they call exactly
+what the in-process commands call (:func:`flexrbo_ros.reliability.limit_state.design_reliability`,
+:func:`flexrbo_ros.model.objectives.evaluate`,
+:func:`flexrbo_ros.optimisation.evaluation.evaluate_population`) with the values of a
+validated query (:mod:`.queries`). That is why a service answer equals the in-process
+answer for the same request. No rclpy.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from flexrbo_ros.model import objectives as objectives_lib
+from flexrbo_ros.model.parameters import ManipulatorParameters
+from flexrbo_ros.optimisation.evaluation import (EvaluationSettings, evaluate_population,
+                                                 violates_operational_constraints)
+from flexrbo_ros.reliability.limit_state import design_reliability
+
+from .answers import OBJECTIVE_FIELDS, reliability_fields, values_fields
+from .queries import DesignsQuery, ReliabilityQuery
+
+#: quantities that :func:`evaluate_population` computes one by one; a request for others
+#: (omega2, residual_vibration) computes the whole of :func:`objectives_lib.evaluate`
+SELECTIVE = ("mass", "actuator_power", "sigma_omega1", "static_tip_deflection", "omega1")
+
+
+def evaluate_reliability(query: ReliabilityQuery, params: ManipulatorParameters) -> dict[str, Any]:
+    """EvaluateReliability.Response fields for a validated single-design query."""
+    t = time.perf_counter()
+    result = design_reliability(query.designs, params, method=query.method, samples=query.samples, seed=query.seed,
+                                fidelity=query.fidelity, uncertainty=query.uncertainty)[0]
+    return reliability_fields(result, query.method, time.perf_counter() - t)
+
+
+def evaluation_settings(query: DesignsQuery) -> EvaluationSettings:
+    """The optimisation library's EvaluationSettings of a query (same seeds, same n_s)."""
+    r = query.reliability
+    return EvaluationSettings(method=r.method, samples=r.samples, seed=r.seed, sigma_samples=query.sigma_samples,
+                              sigma_seed=query.sigma_seed, uncertainty=r.uncertainty, fidelity=r.fidelity)
+
+
+def evaluate_designs(query: DesignsQuery, params: ManipulatorParameters) -> list[dict[str, Any]]:
+    """Objectives message fields, one per design, for a validated EvaluateDesigns query.
+
+    A request for all quantities is :func:`flexrbo_ros.model.objectives.evaluate` (what
+    ``flexrbo evaluate`` prints); a request for some of them is :func:`evaluate_population`
+    (what the in-process optimiser's evaluator calls), and the reliability is always the
+    latter's, with ``skip_infeasible_reliability`` skipping exactly the designs the
+    in-process evaluator skips. Seeds are common to all designs, so splitting a population
+    among servers changes no value.
+    """
+    X = query.designs
+    settings = evaluation_settings(query)
+    need = set(query.quantities)
+    if query.compute_reliability and query.skip_infeasible_reliability:
+        need |= {"static_tip_deflection", "omega1"}
+    feasible = within = None
+    if need <= set(SELECTIVE):
+        values: dict[str, Any] = dict(evaluate_population(X, [q for q in SELECTIVE if q in need], params, settings))
+    else:
+        obj = objectives_lib.evaluate(X, params, sigma_samples=query.sigma_samples, seed=query.sigma_seed,
+                                      uncertainty=query.uncertainty)
+        values = {name: getattr(obj, name) for name in OBJECTIVE_FIELDS}
+        feasible, within = obj.feasible, obj.within_bounds
+    if query.compute_reliability:
+        skip = violates_operational_constraints(values, params.limits) if query.skip_infeasible_reliability else None
+        values.update(evaluate_population(X, ["reliability"], params, settings, skip_reliability=skip))
+    return [values_fields(X, values, params.limits, k,
+                          feasible=None if feasible is None else bool(feasible[k]),
+                          within=None if within is None else bool(within[k]))
+            for k in range(len(X))]
