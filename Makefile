@@ -22,9 +22,10 @@ setup:
 test: setup
 	$(RUN) $(PY) -m pytest -q tests
 
-# The most complete end-to-end job the project has (`flexrbo demo`).
+# The most complete end-to-end job the project has (`flexrbo demo`), in ROS domain
+# $(DOMAIN) if given (`make demo DOMAIN=42`), else ROS_DOMAIN_ID, else a free one.
 demo: setup
-	$(RUN) $(VENV)/bin/flexrbo demo
+	$(RUN) $(if $(DOMAIN),ROS_DOMAIN_ID=$(DOMAIN),) $(VENV)/bin/flexrbo demo
 
 # Benchmark dependencies (requirements/bench.txt), then every bench/*.py (files whose
 # name starts with '_' are helpers); each prints its own ratios.

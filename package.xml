@@ -32,6 +32,7 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <!-- pymoo has no Debian/Ubuntu package and no rosdep key in the default
        rosdep database: python3-pymoo-pip is the rosdep naming style for a pip
        package (resolvable with a custom rosdep source); otherwise install it

@@ -38,7 +38,7 @@ setup(
         ("share/" + package_name + "/config", _files("config/*.yaml")),
         ("share/" + package_name + "/launch", _files("launch/*.py")),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "pymoo", "matplotlib", "pyyaml"],
+    install_requires=["setuptools", "numpy", "scipy", "pymoo", "matplotlib", "pyyaml", "tqdm"],
     zip_safe=True,
     maintainer="flexrbo maintainers",
     maintainer_email="flexrbo@example.com",

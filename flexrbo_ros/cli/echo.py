@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 
 from flexrbo_ros.cli.common import seconds
 
@@ -32,6 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timeout", type=seconds, default=30.0, metavar="S",
                         help="give up when no message arrives for S seconds (default 30; 0: wait forever)")
     parser.add_argument("--namespace", default="/flexrbo", help="namespace of the suite (default /flexrbo)")
+    # (the default is NAMESPACE of flexrbo_ros.service.declarations, written out: --help stays light)
 
 
 def _line(topic: str, msg) -> str:
@@ -52,37 +52,25 @@ def _line(topic: str, msg) -> str:
 def run(args: argparse.Namespace) -> int:
     import importlib
 
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-
     from flexrbo_ros.cli.common import CLIError
-    from flexrbo_ros.nodes.rosutil import Session, json_safe, to_dict
+    from flexrbo_ros.client import SuiteClient
+    from flexrbo_ros.jsonable import to_jsonable
+    from flexrbo_ros.service.messages import to_dict
 
     if args.count < 0:
         raise CLIError("--count must be >= 0")
     module, name = TOPICS[args.topic]
     msg_type = getattr(importlib.import_module(module), name)
-    received = 0
-    last = time.monotonic()
 
-    with Session("flexrbo_echo", namespace=args.namespace) as s:
-        def on_msg(msg) -> None:
-            nonlocal received, last
-            if args.count and received >= args.count:
-                return
-            received += 1
-            last = time.monotonic()
-            if args.json:
-                print(json.dumps(json_safe(to_dict(msg)), allow_nan=False), flush=True)
-            else:
-                print(_line(args.topic, msg), flush=True)
+    def show(msg) -> None:
+        print(json.dumps(to_jsonable(to_dict(msg)), allow_nan=False) if args.json else _line(args.topic, msg),
+              flush=True)
 
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        s.node.create_subscription(msg_type, args.topic, on_msg, qos)
-        while not args.count or received < args.count:
-            s.spin_once(0.1)
-            if args.timeout and time.monotonic() - last > args.timeout:
-                what = "no message" if received == 0 else f"no message after {received}"
-                print(f"flexrbo: error: {what} on {args.namespace.rstrip('/')}/{args.topic} within "
-                      f"{args.timeout:g} s (is 'flexrbo up' running in this ROS domain?)", file=sys.stderr)
-                return 1
-    return 0
+    with SuiteClient(args.namespace, name="flexrbo_echo") as suite:
+        received = suite.messages(msg_type, args.topic, show, count=args.count, idle_timeout=args.timeout)
+    if args.count and received >= args.count or not args.timeout:
+        return 0
+    what = "no message" if received == 0 else f"no message after {received}"
+    print(f"flexrbo: error: {what} on {args.namespace.rstrip('/')}/{args.topic} within {args.timeout:g} s "
+          f"(is 'flexrbo up' running in this ROS domain?)", file=sys.stderr)
+    return 1

@@ -23,7 +23,9 @@ from pathlib import Path
 
 from flexrbo_ros.atomic import atomic_write_text
 from flexrbo_ros.cli.common import CLIError, add_model_arguments, model_parameters
-from flexrbo_ros.cli.common import MAX_SAMPLES, SEED_MAX, integer
+from flexrbo_ros.cli.options import integer
+from flexrbo_ros.optimisation.settings import MAX_SAMPLES
+from flexrbo_ros.options import SEED_MAX
 
 SECTIONS = ("model", "kl", "mcs", "table2", "fig8", "optimisation")
 

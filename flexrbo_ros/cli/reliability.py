@@ -10,45 +10,32 @@ from __future__ import annotations
 import argparse
 import time
 
-from .common import (CLIError, add_design_argument, add_fidelity_argument, add_model_arguments, add_uncertainty_argument,
-                     design_from_args, model_parameters, print_json, print_table, reliability_rows)
-from .common import MAX_SAMPLES, SEED_MAX, integer
-
-METHODS = ("form", "mcs", "lhs", "is")
+from .common import (CLIError, add_design_argument, add_model_arguments, design_from_args, model_parameters,
+                     print_json, print_table, reliability_rows)
+from .options import add_option, add_options, integer
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from flexrbo_ros.optimisation.evaluation import EVALUATION_OPTIONS as E
+
     add_design_argument(p)
-    p.add_argument("--method", choices=METHODS, default="form",
-                   help="form (default), mcs (plain Monte Carlo), lhs (Latin hypercube MCS, the paper's), "
-                   "is (FORM then importance sampling)")
-    p.add_argument("--samples", type=integer(2, MAX_SAMPLES), metavar="N",
-                   help="samples of mcs/lhs/is (default 15000 for mcs and lhs, 2000 for is)")
-    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0, help="seed of every random draw (default 0)")
-    add_fidelity_argument(p)
-    add_uncertainty_argument(p)
-    p.add_argument("--max-evaluations", type=int, metavar="N",
+    add_options(p, E.only("method", "samples", "seed", "fidelity", "uncertainty"))
+    p.add_argument("--max-evaluations", type=integer(1, None), metavar="N",
                    help="FORM budget of model runs (default: none); FORM stops and says so when reached")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_model_arguments(p)
 
 
 def _check(args: argparse.Namespace) -> None:
-    if args.samples is not None:
-        if args.method == "form":
-            raise CLIError("--samples is for --method mcs, lhs or is; FORM does not sample")
-        if args.samples < 2:
-            raise CLIError(f"--samples must be at least 2, got {args.samples}")
-    if args.max_evaluations is not None:
-        if args.method not in ("form", "is"):
-            raise CLIError("--max-evaluations is a FORM budget (--method form or is)")
-        if args.max_evaluations < 1:
-            raise CLIError(f"--max-evaluations must be at least 1, got {args.max_evaluations}")
+    if args.samples is not None and args.method == "form":
+        raise CLIError("--samples is for --method mcs, lhs or is; FORM does not sample")
+    if args.max_evaluations is not None and args.method not in ("form", "is"):
+        raise CLIError("--max-evaluations is a FORM budget (--method form or is)")
 
 
 def record(result, method: str, elapsed_s: float) -> dict:
     """The fields of the issue (plus a few more) as plain Python."""
-    from flexrbo_ros.reliability.result import to_jsonable
+    from flexrbo_ros.jsonable import to_jsonable
 
     sampling = method != "form"
     rec = {

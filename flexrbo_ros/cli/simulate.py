@@ -7,9 +7,11 @@ import argparse
 import contextlib
 import os
 
-from .common import (CLIError, add_design_argument, add_fidelity_argument, add_model_arguments, add_uncertainty_argument,
+from flexrbo_ros.options import SEED_MAX
+
+from .options import add_option, integer
+from .common import (CLIError, add_design_argument, add_model_arguments,
                      design_from_args, model_parameters, print_json, write_atomic)
-from .common import SEED_MAX, integer
 
 MAX_SAMPLES = 100000
 #: most time steps of a history, and most values (samples x times) of one history array
@@ -26,8 +28,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="random parameter samples (LHS) simulated beside the mean inputs, whose envelope the "
                    "outputs show (default 0: the mean inputs only)")
     p.add_argument("--seed", type=integer(0, SEED_MAX), default=0, help="seed of the LHS samples")
-    add_fidelity_argument(p, default="nonlinear")
-    add_uncertainty_argument(p)
+    from flexrbo_ros.optimisation.settings import EVALUATION_OPTIONS as E
+
+    add_option(p, E["fidelity"], default="nonlinear")
+    add_option(p, E["uncertainty"])
     p.add_argument("--dt", type=float, default=2.5e-4, help="output (and integration) time step [s], shortened so that whole steps fill the window")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for simulation.csv, frf.csv and the plots")
     p.add_argument("--no-plots", action="store_true", help="write the CSV files only")

@@ -17,8 +17,10 @@ import time
 
 from flexrbo_ros.paper_tables import TABLE2
 
-from .common import CLIError, add_fidelity_argument, add_model_arguments, add_uncertainty_argument, model_parameters, print_json, write_atomic
-from .common import MAX_SAMPLES, SEED_MAX, integer
+from flexrbo_ros.optimisation.settings import EVALUATION_OPTIONS as E
+
+from .common import CLIError, add_model_arguments, model_parameters, print_json, write_atomic
+from .options import add_option
 
 #: Table 2 of the paper: x_d = [I_m1, h, b], R_f (MCS), R_f (FORM), n_f (MCS), n_f (FORM)
 PAPER_TABLE2 = TABLE2
@@ -32,11 +34,10 @@ COLUMNS = (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", help="folder for table2.md and table2.csv (default: print only)")
-    p.add_argument("--samples", type=integer(2, MAX_SAMPLES), default=15000, metavar="N",
-                   help="LHS samples per design for the MCS column (default 15000, the paper's)")
-    p.add_argument("--seed", type=integer(0, SEED_MAX), default=0, help="seed of the MCS samples (default 0)")
-    add_fidelity_argument(p)
-    add_uncertainty_argument(p)
+    add_option(p, E["samples"], default=15000, metavar="N")
+    add_option(p, E["seed"])
+    add_option(p, E["fidelity"])
+    add_option(p, E["uncertainty"])
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the Markdown")
     add_model_arguments(p)
 

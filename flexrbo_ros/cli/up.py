@@ -96,7 +96,7 @@ class Suite:
     def __init__(self, workers: int = 2, *, simulator: bool = True, optimiser: bool = True,
                  env: dict | None = None, ros_args: Sequence[str] = (), node_args: dict | None = None,
                  echo: Callable[[str], None] | None = None, python: str | None = None):
-        from flexrbo_ros.nodes.rosutil import local_discovery_default
+        from flexrbo_ros.client.suite import local_discovery_default
 
         if workers < 0 or workers > 64:
             raise ValueError(f"--workers must be in 0..64, got {workers}")

@@ -126,6 +126,23 @@ def plot_fronts_by_bound(results: Sequence[OptimisationResult], path) -> None:
     plt.close(fig)
 
 
+def plot_optima(results: Sequence[OptimisationResult], path) -> None:
+    """Type I optima against their bound R(l) (objective over reliability)."""
+    plt = _pyplot()
+    q = results[0].problem.objectives[0]
+    fig, ax = plt.subplots(figsize=(5.0, 3.8))
+    for k, r in enumerate(results):
+        for s in r.solutions:
+            ax.plot(s["reliability"], s[q], "*^sD"[k % 4], ms=10, color=f"C{k + 1}",
+                    label=f"R(l)={r.problem.min_reliability:g}")
+    ax.set_xlabel(QUANTITIES["reliability"][2])
+    ax.set_ylabel(QUANTITIES[q][2])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    atomic_write_bytes(path, _png(fig))
+    plt.close(fig)
+
+
 def plot_hypervolume(results: Iterable[OptimisationResult], path) -> None:
     """Hypervolume (normalised objectives) per generation of one or more runs."""
     plt = _pyplot()
@@ -227,4 +244,4 @@ def checkpoint_path(out_dir) -> Path:
 
 __all__ = ["write_outputs", "clear_run_files", "clear_on_first_generation", "bound_folder", "RUN_FILES",
            "BOUND_PLOTS", "result_json", "solutions_csv", "history_csv", "plot_front",
-           "plot_fronts_by_bound", "plot_hypervolume", "checkpoint_path", "CHECKPOINT"]
+           "plot_fronts_by_bound", "plot_optima", "plot_hypervolume", "checkpoint_path", "CHECKPOINT"]

@@ -77,26 +77,19 @@ def nodes():
 
 
 class RosClient:
-    """rclpy in the test process, in the domain of ``env`` (localhost discovery is set
-    for the whole test run by tests/conftest.py)."""
+    """The client library's :class:`~flexrbo_ros.client.SuiteClient` in the test process,
+    in the domain of ``env`` (localhost discovery is set for the whole test run by
+    tests/conftest.py), with the raw service and parameter calls the tests make."""
 
     def __init__(self, env: dict[str, str], name: str = "test_client"):
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
+        from flexrbo_ros.client import SuiteClient
 
         assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST"
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
-        self.node = Node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        self.suite = SuiteClient("/", name=name, domain_id=int(env["ROS_DOMAIN_ID"]))
+        self.node, self.executor, self.context = self.suite.node, self.suite.executor, self.suite.context
 
     def close(self) -> None:
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.context.try_shutdown()
+        self.suite.close()
 
     def __enter__(self) -> "RosClient":
         return self

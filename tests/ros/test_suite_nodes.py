@@ -47,7 +47,7 @@ def test_up_starts_the_suite_and_sigint_stops_it(ros_env, nodes):
     # refused before sending: a count the message field would wrap (uint32), one line, status 2
     big = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--method", "mcs",
                              "--samples", str(2**32 + 100)), env=ros_env, name="big")
-    assert big.wait(timeout=60) == 2 and "--samples must be between 0 and" in big.output, big.output
+    assert big.wait(timeout=60) == 2 and "--samples: must be 0 (the default) or between 2 and" in big.output, big.output
     # --namespace is honoured: no server there
     other = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--namespace", "/nosuch",
                                "--timeout", "2"), env=ros_env, name="other")
