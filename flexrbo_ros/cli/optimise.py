@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     from flexrbo_ros.optimisation.evaluation import EvaluationSettings
     from flexrbo_ros.optimisation.output import (BOUND_PLOTS, RUN_FILES, bound_folder, checkpoint_path,
                                                  clear_on_first_generation, clear_run_files, plot_fronts_by_bound,
-                                                 result_json, write_outputs)
+                                                 plot_optima, result_json, write_outputs)
     from flexrbo_ros.optimisation.problems import problem_spec
 
     spec = problem_spec(args.problem)
@@ -186,32 +186,8 @@ def run(args: argparse.Namespace) -> int:
         if not args.no_plots and spec.rbo_type == "III":
             plot_fronts_by_bound(results, out / "fronts.png")
         elif not args.no_plots and spec.rbo_type == "I":
-            _plot_optima(results, out / "optima.png")
+            plot_optima(results, out / "optima.png")
     if args.json:
         print_json(result_json(results[0]) if len(results) == 1 else [result_json(r) for r in results])
     return 0
 
-
-def _plot_optima(results, path) -> None:
-    """Type I optima against their bound R(l) (objective over reliability)."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    from flexrbo_ros.atomic import atomic_write_bytes
-    from flexrbo_ros.optimisation.output import _png
-    from flexrbo_ros.optimisation.problems import QUANTITIES
-
-    q = results[0].problem.objectives[0]
-    fig, ax = plt.subplots(figsize=(5.0, 3.8))
-    for k, r in enumerate(results):
-        for s in r.solutions:
-            ax.plot(s["reliability"], s[q], "*^sD"[k % 4], ms=10, color=f"C{k + 1}",
-                    label=f"R(l)={r.problem.min_reliability:g}")
-    ax.set_xlabel(QUANTITIES["reliability"][2])
-    ax.set_ylabel(QUANTITIES[q][2])
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    atomic_write_bytes(path, _png(fig))
-    plt.close(fig)

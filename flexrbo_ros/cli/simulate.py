@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     sel = (t >= t0) & (t <= t1)
     delta = np.max(np.abs(uu[:, sel]), axis=1)
     if not args.no_plots:
-        files += _plots(args.out, t, uu, w, mag, hub)
+        files += _plots(args.out, t, uu, w, mag, hub, (t0, t1), params.limits.vibration, delta)
     else:  # no plots of an earlier run beside these results
         for name in PLOTS:
             with contextlib.suppress(FileNotFoundError):
@@ -126,41 +126,42 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _plots(out, t, uu, w, mag, hub) -> list[str]:
-    import matplotlib
+def _plots(out, t, uu, w, mag, hub, window, delta_u, delta) -> list[str]:
+    """tip_deflection.png (the limit +-delta_u and the measured delta = max |u_tip| over
+    the window, D8) and frf.png (Eq. 12); the first row of ``uu``, ``mag``, ``hub`` is the
+    mean-input system, the others the samples."""
+    import numpy as np
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from flexrbo_ros.plotting import mark_delta, mark_vibration_limit, mark_window, pyplot, save_png
 
-    files = []
-    fig, ax = plt.subplots(figsize=(7, 4))
-    if len(uu) > 1:
-        ax.fill_between(t, uu[1:].min(0) * 1e3, uu[1:].max(0) * 1e3, color="tab:blue", alpha=0.3, label="envelope of samples")
+    plt = pyplot()
+    n = len(uu) - 1
+    fig, ax = plt.subplots(figsize=(7.5, 4.3))
+    mark_window(ax, window, t[-1])
+    if n:
+        share = np.mean(delta[1:] <= delta_u)
+        ax.fill_between(t, uu[1:].min(0) * 1e3, uu[1:].max(0) * 1e3, color="tab:blue", alpha=0.3,
+                        label=f"envelope of {n} samples: $\\delta$ {1e3 * delta[1:].min():.3g}..{1e3 * delta[1:].max():.3g} mm, "
+                        f"{share:.0%} within the limit")
     ax.plot(t, uu[0] * 1e3, color="k", lw=1, label="mean inputs")
-    ax.set(xlabel="t [s]", ylabel="tip deflection u_tip [mm]", title="Tip deflection (cf. paper Fig. 7a)")
-    ax.legend()
-    fig.tight_layout()
-    files.append(os.path.join(out, "tip_deflection.png"))
-    _savefig(fig, files[-1])
-    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    for ax, m, label, unit in ((axes[0], mag, "|H_tip|", "m/(N m)"), (axes[1], hub, "|H_hub|", "rad/(N m)")):
-        if len(m) > 1:
-            ax.fill_between(w, m[1:].min(0), m[1:].max(0), color="tab:orange", alpha=0.3, label="envelope of samples")
+    mark_vibration_limit(ax, delta_u)
+    mark_delta(ax, t, uu[0], window, label="$\\delta$ at the mean inputs")
+    ax.set(xlabel="time t [s]", ylabel="tip deflection $u_{tip}$ [mm]",
+           title="Tip deflection during the manoeuvre against the limit (cf. paper Fig. 7a)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
+    files = [os.path.join(out, name) for name in PLOTS]
+    save_png(fig, files[0])
+    fig, axes = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
+    for ax, m, label, unit in ((axes[0], mag, "$|H_{tip}|$, torque to tip deflection", "m/(N m)"),
+                               (axes[1], hub, "$|H_{hub}|$, torque to hub angle", "rad/(N m)")):
+        if n:
+            ax.fill_between(w, m[1:].min(0), m[1:].max(0), color="tab:orange", alpha=0.3, label=f"envelope of {n} samples")
         ax.semilogy(w, m[0], color="k", lw=1, label="mean inputs")
-        ax.set(ylabel=f"{label} [{unit}]")
-        ax.legend()
-    axes[0].set_title("FRF: torque to tip deflection and to hub angle (cf. Fig. 7b, Eq. 12)")
-    axes[1].set_xlabel("omega [rad/s]")
-    fig.tight_layout()
-    files.append(os.path.join(out, "frf.png"))
-    _savefig(fig, files[-1])
-    plt.close("all")
+        ax.set_ylabel(f"{label} [{unit}]", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    axes[0].set_title("Frequency response functions (Eq. 12; cf. paper Fig. 7b)")
+    axes[1].set_xlabel("angular frequency $\\omega$ [rad/s]")
+    save_png(fig, files[1])
     return files
-
-
-def _savefig(fig, path):
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    write_atomic(path, buf.getvalue())

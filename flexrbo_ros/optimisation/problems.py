@@ -45,19 +45,17 @@ from pymoo.core.problem import Problem
 
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, Limits
 
-#: quantity -> (sense, unit, label for plots)
+#: quantity -> (sense, unit, name in words for plots, with the paper's symbol)
 QUANTITIES: dict[str, tuple[str, str, str]] = {
-    "actuator_power": ("min", "W", "Pot [W]"),
-    "mass": ("min", "kg", "m [kg]"),
-    "sigma_omega1": ("min", "rad/s", r"$\sigma_{\omega_1}$ [rad/s]"),
-    "reliability": ("max", "-", r"$R_f$ [-]"),
-    "static_tip_deflection": ("min", "m", r"$y_t$ [m]"),
-    "omega1": ("max", "rad/s", r"$\omega_1$ [rad/s]"),
+    "actuator_power": ("min", "W", "actuator power Pot"),
+    "mass": ("min", "kg", "mass m"),
+    "sigma_omega1": ("min", "rad/s", r"standard deviation of $\omega_1$, $\sigma_{\omega_1}$"),
+    "reliability": ("max", "-", r"reliability $R_f$"),
+    "static_tip_deflection": ("min", "m", r"static tip deflection $y_t$"),
+    "omega1": ("max", "rad/s", r"first natural frequency $\omega_1$"),
 }
 #: every quantity a result reports per solution (the columns of solutions.csv), in this order
 REPORTED = ("mass", "actuator_power", "sigma_omega1", "reliability", "static_tip_deflection", "omega1")
-#: the paper's minimum reliabilities R(l) (Table 4)
-PAPER_MIN_RELIABILITIES = (0.0, 0.33, 0.66, 1.0)
 
 Evaluator = Callable[[np.ndarray], Mapping[str, np.ndarray]]
 
