@@ -3,7 +3,7 @@ and reproduces the trends of the paper's Table 2."""
 
 import numpy as np
 
-from flexrbo_ros.paper_tables import TABLE2_DESIGNS
+from flexrbo_ros.report.paper_values import TABLE2_DESIGNS
 
 from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import ManipulatorParameters

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexrbo_ros.paper_tables import TABLE2_DESIGNS
+from flexrbo_ros.report.paper_values import TABLE2_DESIGNS
 import pytest
 
 from flexrbo_ros.model.dynamics import tip_vibration

@@ -1,0 +1,58 @@
+"""The report's optimisation runs (Table 3 problems), each in ``out/runs/<problem>[/R<bound>]/``
+with its result files and a checkpoint, so an interrupted report resumes where it stopped."""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from pathlib import Path
+
+from flexrbo_ros.atomic import atomic_write_text
+
+#: the file beside a run's checkpoint naming the library code it was computed with
+CODE_FILE = "code.sha256"
+
+
+def library_fingerprint() -> str:
+    """SHA-256 of the numerical library's source (model, reliability, optimisation): a
+    report resumes only runs computed by the same code, so it never shows results of an
+    older model."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for path in sorted(p for sub in ("model", "reliability", "optimisation") for p in (root / sub).glob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def run_problem(ctx, name: str, bound: float | None):
+    """Problem ``name`` with reliability bound ``bound`` at the report's scale: resumed
+    from its folder when that holds a run of the same scale, parameters and code, else
+    run afresh; its result files written; the OptimisationResult returned."""
+    from flexrbo_ros.optimisation.checkpoint import CheckpointError
+    from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
+    from flexrbo_ros.optimisation.evaluation import EvaluationSettings
+    from flexrbo_ros.optimisation.output import checkpoint_path, write_outputs
+    from flexrbo_ros.optimisation.problems import problem_spec
+
+    spec = problem_spec(name, bound)
+    folder = ctx.out / "runs" / name / (f"R{bound:g}" if spec.reliability_constraint else "")
+    folder.mkdir(parents=True, exist_ok=True)
+    t = time.perf_counter()
+    kw = dict(params=ctx.params, evaluation=EvaluationSettings(),
+              settings=OptimiserSettings(population=ctx.scale.population, generations=ctx.scale.generations,
+                                         seed=ctx.scale.seed),
+              checkpoint=checkpoint_path(folder))
+    code = library_fingerprint()
+    stamp = folder / CODE_FILE
+    same_code = stamp.is_file() and stamp.read_text().strip() == code
+    if checkpoint_path(folder).exists() and not same_code:
+        ctx.note(f"{spec.label}: the run in {folder} was computed by other library code; running it afresh")
+    try:
+        res = optimise(spec, resume=same_code, **kw)
+    except CheckpointError as exc:  # another scale, other parameters, or not resumable: run it afresh
+        ctx.note(f"{spec.label}: {str(exc).removesuffix('; start the run afresh')}; running it afresh")
+        res = optimise(spec, resume=False, **kw)
+    write_outputs(res, folder)
+    atomic_write_text(stamp, code + "\n")
+    ctx.note(f"{spec.label}: {len(res.solutions)} solution(s), {res.evaluations} designs in {time.perf_counter() - t:.1f} s")
+    return res
