@@ -84,6 +84,16 @@ def mark_window(ax, window: tuple[float, float], t_end: float) -> None:
         ax.axvspan(*window, color="0.9", zorder=0, label=r"window of $\delta$ (D8)")
 
 
+def mark_paper_count(axes, count: int, symbol: str, xlabel: str, *, fontsize: float = 7.5) -> None:
+    """On each axes of a convergence study against a count (elements, samples): the
+    count from which the paper reports convergence, dotted, the x label, grid and legend."""
+    for ax in axes:
+        ax.axvline(count, color="k", lw=0.8, ls=":", label=f"paper: converged for {symbol} $\\geq$ {count}")
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=fontsize)
+
+
 def say_no_feasible_design(ax, why: str = "", *, empty: bool = False) -> None:
     """Write :data:`NO_FEASIBLE` (and why) across an axes that has nothing to show;
     ``empty``: it holds no data at all, so its ticks (matplotlib's placeholder range
@@ -96,4 +106,4 @@ def say_no_feasible_design(ax, why: str = "", *, empty: bool = False) -> None:
 
 
 __all__ = ["NO_FEASIBLE", "DPI", "pyplot", "png_bytes", "save_png", "mark_vibration_limit", "peak_in_window",
-           "mark_delta", "mark_window", "say_no_feasible_design"]
+           "mark_delta", "mark_window", "mark_paper_count", "say_no_feasible_design"]

@@ -25,8 +25,7 @@ def _plot_reliability(ax, fig, H, B, R, delta, delta_u):
     from matplotlib.patches import Patch
 
     plt = pyplot()
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_under("0.85")
+    cmap = plt.get_cmap("viridis").with_extremes(under="0.85")
     cs = ax.contourf(1e3 * H, 1e3 * B, R, levels=R_LEVELS, cmap=cmap, norm=BoundaryNorm(R_LEVELS, cmap.N), extend="min")
     fig.colorbar(cs, ax=ax, label="reliability $R_f$ [-]", ticks=(0.01, 0.1, 0.33, 0.66, 0.9, 0.99))
     lines = ax.contour(1e3 * H, 1e3 * B, 1e3 * delta, levels=8, colors="w", linewidths=0.7)

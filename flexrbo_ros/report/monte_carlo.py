@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexrbo_ros.plotting import mark_delta, mark_vibration_limit, mark_window, pyplot
+from flexrbo_ros.plotting import mark_delta, mark_paper_count, mark_vibration_limit, mark_window, pyplot
 
 from . import paper_values as paper
 from .document import Context, Heading, Text
@@ -49,12 +49,7 @@ def _plot_convergence(ctx: Context, ns, rms, conv):
     ax1.set_xscale("log")
     ax1.set_ylabel(f"median RMS / median RMS at $n_s$ = {ns[-1]} [-]")
     ax1.set_title("(b) The median, relative to its last value", fontsize=10)
-    for ax in (ax0, ax1):
-        ax.axvline(paper.MCS_CONVERGED_SAMPLES, color="k", lw=0.8, ls=":",
-                   label=f"paper: converged for $n_s \\geq$ {paper.MCS_CONVERGED_SAMPLES}")
-        ax.set_xlabel("number of samples $n_s$")
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7.5)
+    mark_paper_count((ax0, ax1), paper.MCS_CONVERGED_SAMPLES, "$n_s$", "number of samples $n_s$")
     fig.tight_layout()
     return ctx.figure(fig, "fig6_mcs_convergence.png", "Fig. 6: RMS of the FRF amplitude (Eq. 29, in dB) against "
                       "the number of samples: its limits over the frequency grid (a) and the median relative to its "

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from flexrbo_ros.plotting import mark_delta, mark_vibration_limit, mark_window, pyplot
+from flexrbo_ros.plotting import mark_delta, mark_paper_count, mark_vibration_limit, mark_window, pyplot
 
 from . import paper_values as paper
 from .document import Context, Heading, Table, Text
@@ -47,12 +47,7 @@ def _plot_convergence(ctx: Context, names, w_free, w_clamp):
                      label=f"{name}, free hub ($\\omega_1$ = {ref[k, 0]:.1f} rad/s)")
     ax1.semilogy(ELEMENTS, np.abs(w_clamp[:-1, 0, 0] / w_clamp[-1, 0, 0] - 1), "s--", ms=4, color="C0", mfc="none",
                  label=f"{names[0]}, clamped hub ($\\omega_1$ = {w_clamp[-1, 0, 0]:.1f} rad/s)")
-    for ax in (ax0, ax1):
-        ax.axvline(paper.CONVERGED_ELEMENTS, color="k", lw=0.8, ls=":",
-                   label=f"paper: converged for $n_{{1j}} \\geq$ {paper.CONVERGED_ELEMENTS}")
-        ax.set_xlabel("number of elements $n_{1j}$")
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
+    mark_paper_count((ax0, ax1), paper.CONVERGED_ELEMENTS, "$n_{1j}$", "number of elements $n_{1j}$", fontsize=7)
     ax0.set_ylabel(r"first natural frequency $\omega_1$ [rad/s]")
     ax0.set_title("(a) $\\omega_1$ of the designs at Table 6's bounds", fontsize=10)
     ax1.set_ylabel(f"relative change to {REFERENCE_ELEMENTS} elements [-]")
