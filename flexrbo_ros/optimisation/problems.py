@@ -43,19 +43,21 @@ from typing import Callable, Mapping
 import numpy as np
 from pymoo.core.problem import Problem
 
-from flexrbo_ros.model.objectives import QUANTITY_UNITS, operational_constraints
+from flexrbo_ros.model.objectives import operational_constraints
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, Limits
+from flexrbo_ros.model.quantities import QUANTITY_UNITS
 
-#: quantity -> (sense, unit, label for plots); units as :data:`QUANTITY_UNITS`, R_f is [-]
+#: quantity -> (sense, unit, name in words for plots, with the paper's symbol); units as
+#: :data:`~flexrbo_ros.model.quantities.QUANTITY_UNITS`, R_f is [-]
 QUANTITIES: dict[str, tuple[str, str, str]] = {
-    q: (sense, QUANTITY_UNITS.get(q, "-"), f"{label} [{QUANTITY_UNITS.get(q, '-')}]")
-    for q, sense, label in (("actuator_power", "min", "Pot"), ("mass", "min", "m"),
-                            ("sigma_omega1", "min", r"$\sigma_{\omega_1}$"), ("reliability", "max", "$R_f$"),
-                            ("static_tip_deflection", "min", "$y_t$"), ("omega1", "max", r"$\omega_1$"))}
+    q: (sense, QUANTITY_UNITS.get(q, "-"), label)
+    for q, sense, label in (("actuator_power", "min", "actuator power Pot"), ("mass", "min", "mass m"),
+                            ("sigma_omega1", "min", r"standard deviation of $\omega_1$, $\sigma_{\omega_1}$"),
+                            ("reliability", "max", r"reliability $R_f$"),
+                            ("static_tip_deflection", "min", r"static tip deflection $y_t$"),
+                            ("omega1", "max", r"first natural frequency $\omega_1$"))}
 #: every quantity a result reports per solution (the columns of solutions.csv), in this order
 REPORTED = ("mass", "actuator_power", "sigma_omega1", "reliability", "static_tip_deflection", "omega1")
-#: the paper's minimum reliabilities R(l) (Table 4)
-PAPER_MIN_RELIABILITIES = (0.0, 0.33, 0.66, 1.0)
 
 Evaluator = Callable[[np.ndarray], Mapping[str, np.ndarray]]
 
