@@ -71,7 +71,6 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from flexrbo_ros.model import manoeuvre as mv
-    from flexrbo_ros.model.modal import frf
     from flexrbo_ros.model.uncertainty import UncertaintyModel, standard_normal_samples
 
     if not (np.isfinite(args.dt) and 0 < args.dt <= 0.01):
@@ -94,18 +93,9 @@ def run(args: argparse.Namespace) -> int:
     header = ["t", "phi", "phi_dot", "tau", "u_tip", "u_tip_min", "u_tip_max"]
     cols = [t, h["phi"][0], h["phi_dot"][0], h["tau"][0], uu[0], uu[1:].min(0) if len(u) > 1 else uu[0],
             uu[1:].max(0) if len(u) > 1 else uu[0]]
-    files = [os.path.join(args.out, "simulation.csv")]
+    files = [os.path.join(args.out, "simulation.csv"), os.path.join(args.out, "frf.csv")]
     write_atomic(files[0], _csv(header, cols))
-    w = np.linspace(1.0, FRF_MAX_OMEGA, 4000)
-    H = frf(system.matrices, w, params.damping)
-    mag = np.abs(H["tip"])
-    hub = np.abs(H["hub"])
-    fr_cols, fr_header = [w], ["omega"]
-    for name, m in (("tip_receptance", mag), ("hub_receptance", hub)):
-        fr_header += [name, name + "_min", name + "_max"]
-        fr_cols += [m[0], m[1:].min(0) if len(u) > 1 else m[0], m[1:].max(0) if len(u) > 1 else m[0]]
-    files.append(os.path.join(args.out, "frf.csv"))
-    write_atomic(files[1], _csv(fr_header, fr_cols))
+    w, mag, hub = _write_frf(files[1], system, params, len(u))
     t0, t1 = mv.window(params.manoeuvre)
     sel = (t >= t0) & (t <= t1)
     delta = np.max(np.abs(uu[:, sel]), axis=1)
@@ -128,6 +118,24 @@ def run(args: argparse.Namespace) -> int:
         print(f"delta at the mean inputs: {summary['delta_mean_inputs']:.6g} m "
               f"(limit {params.limits.vibration:g} m); wrote {', '.join(files)}")
     return 0
+
+
+def _write_frf(path: str, system, params, n_rows: int):
+    """frf.csv: the receptances (Eq. 12) at the mean inputs and their envelope over the
+    samples; returns the grid [rad/s] and the tip and hub magnitudes."""
+    import numpy as np
+
+    from flexrbo_ros.model.modal import frf
+
+    w = np.linspace(1.0, FRF_MAX_OMEGA, 4000)
+    H = frf(system.matrices, w, params.damping)
+    mag, hub = np.abs(H["tip"]), np.abs(H["hub"])
+    cols, header = [w], ["omega"]
+    for name, m in (("tip_receptance", mag), ("hub_receptance", hub)):
+        header += [name, name + "_min", name + "_max"]
+        cols += [m[0], m[1:].min(0) if n_rows > 1 else m[0], m[1:].max(0) if n_rows > 1 else m[0]]
+    write_atomic(path, _csv(header, cols))
+    return w, mag, hub
 
 
 def _plots(out, t, uu, w, mag, hub, window, delta_u, delta) -> list[str]:

@@ -263,28 +263,47 @@ def model_ros_args(params_file: str, overrides: Sequence[str]) -> list[str]:
     return out
 
 
-def run(args: argparse.Namespace) -> int:
-    from flexrbo_ros.cli.common import CLIError
+def _ros_args(args: argparse.Namespace, env: dict) -> list[str]:
+    """The ``--ros-args`` of every node: the parameter file, then the model parameters
+    (the last value wins); bad model parameters are refused here, once."""
+    from flexrbo_ros.cli.common import CLIError, model_parameters
 
-    env = dict(os.environ)
     if args.domain_id is not None:
         if not 0 <= args.domain_id <= 232:
             raise CLIError("--domain-id must be in 0..232")
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
     ros_args: list[str] = []
-    if args.config:  # first: the -p model arguments below override the file (the last value wins)
+    if args.config:
         import tempfile
 
         if not os.path.isfile(args.config):
             raise CLIError(f"no such parameter file: {args.config}")
         ros_args += ["--params-file", worker_config(args.config, args.workers, tempfile.mkdtemp(prefix="flexrbo-up-"))]
-    if args.params or args.overrides:  # the nodes read them the same way: refuse bad ones here, once
-        from flexrbo_ros.cli.common import model_parameters
-
+    if args.params or args.overrides:  # the nodes read them the same way
         model_parameters(args)
     if args.workers == 0 and args.no_simulator and args.no_optimiser:
         raise CLIError("nothing to start: --workers 0 with --no-simulator and --no-optimiser")
-    ros_args += model_ros_args(args.params, args.overrides)
+    return ros_args + model_ros_args(args.params, args.overrides)
+
+
+def _supervise(suite: Suite, stop: threading.Event, echo: Callable[[str], None]) -> None:
+    """Like ros2 launch: a node that exits is reported and the others keep running (the
+    optimiser retries a vanished worker's share elsewhere), until ``stop`` or every node
+    has exited."""
+    reported: set[str] = set()
+    while not stop.wait(0.5):
+        for n in suite.nodes:
+            if n.proc.poll() is not None and n.name not in reported:
+                reported.add(n.name)
+                echo(f"flexrbo up: {n.name} exited (status {n.proc.returncode}); the others keep running")
+        if len(reported) == len(suite.nodes):
+            echo("flexrbo up: every node has exited")
+            return
+
+
+def run(args: argparse.Namespace) -> int:
+    env = dict(os.environ)
+    ros_args = _ros_args(args, env)
     out_lock = threading.Lock()
 
     def echo(line: str) -> None:
@@ -294,11 +313,7 @@ def run(args: argparse.Namespace) -> int:
     suite = Suite(args.workers, simulator=not args.no_simulator, optimiser=not args.no_optimiser, env=env,
                   ros_args=ros_args, echo=None if args.quiet else echo)
     stop = threading.Event()
-
-    def on_signal(signum, frame) -> None:
-        stop.set()
-
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, lambda signum, frame: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         try:
             suite.start()
@@ -306,21 +321,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"flexrbo: error: {exc}", file=sys.stderr)
             return 1
         suite.wait_for_discovery()
-        domain = suite.env.get("ROS_DOMAIN_ID", "0")
-        echo(f"flexrbo up: {', '.join(n.name for n in suite.nodes)} serving in /flexrbo, ROS domain {domain}, "
-             f"discovery {suite.env.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}; Ctrl-C stops them")
-        # like ros2 launch: a node that exits is reported and the others keep running
-        # (the optimiser retries a vanished worker's share elsewhere); up ends on Ctrl-C
-        # or when every node has exited
-        reported: set[str] = set()
-        while not stop.wait(0.5):
-            gone = [n for n in suite.nodes if n.proc.poll() is not None and n.name not in reported]
-            for n in gone:
-                reported.add(n.name)
-                echo(f"flexrbo up: {n.name} exited (status {n.proc.returncode}); the others keep running")
-            if len(reported) == len(suite.nodes):
-                echo("flexrbo up: every node has exited")
-                break
+        echo(f"flexrbo up: {', '.join(n.name for n in suite.nodes)} serving in /flexrbo, ROS domain "
+             f"{suite.env.get('ROS_DOMAIN_ID', '0')}, discovery {suite.env.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}; "
+             f"Ctrl-C stops them")
+        _supervise(suite, stop, echo)
         codes = suite.stop()
     finally:
         for s, h in old.items():

@@ -17,8 +17,8 @@ The main entry points are importable from here: :class:`ManipulatorParameters`,
 
 from flexrbo_ros.lazy import lazy_exports
 
-#: name -> submodule, loaded on first use: importing e.g. the parameters alone stays cheap
-#: (0.07 s against 0.65 s for the whole model with scipy.stats)
+#: name -> submodule, loaded on first use: importing e.g. the parameters alone does not
+#: import scipy
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "ManipulatorParameters": "parameters", "ParameterError": "parameters", "DESIGN_LOWER": "parameters",
     "DESIGN_UPPER": "parameters", "validate_designs": "parameters", "tip_vibration": "dynamics",

@@ -18,7 +18,7 @@ def fill(msg: Any, fields: Mapping[str, Any]) -> Any:
     for key, value in fields.items():
         if key not in types:
             raise KeyError(f"{type(msg).__name__} has no field {key!r}")
-        if isinstance(value, dict):  # not typing.Mapping: its isinstance check was most of fill's time
+        if isinstance(value, dict):  # not typing.Mapping, whose isinstance check costs more than the copy
             fill(getattr(msg, key), value)
         elif types[key].startswith("sequence<double") and not isinstance(value, array.array):
             setattr(msg, key, array.array("d", [float(v) for v in value]))
