@@ -41,16 +41,17 @@
 
 /flexrbo/reliability:
   ros__parameters:
-    method: form  # default reliability method of requests that name none; one of form, mcs, lhs, is
-    samples: 0  # default samples per design of mcs/lhs/is (0: the library's, 15000 for mcs/lhs, 2000 for is); in [0, 1e+09]
-    seed: 0  # default seed of the reliability samples; >= 0
-    fidelity: linear  # default model of the limit state: linear or nonlinear; one of linear, nonlinear
-    uncertainty: lumped  # default uncertainty model: lumped or field; one of lumped, field
-    sigma_samples: 100  # default n_s, samples of sigma_omega1; in [2, 1e+09]
-    sigma_seed: 0  # default seed of the sigma_omega1 samples; >= 0
+    method: form  # default reliability method of requests that name none; one of form, mcs, lhs, is; read-only
+    samples: 0  # default samples per design of mcs/lhs/is (0: the library's, 15000 for mcs/lhs, 2000 for is); in [0, 1e+09]; read-only
+    seed: 0  # default seed of the reliability samples; >= 0; read-only
+    fidelity: linear  # default model of the limit state: linear or nonlinear; one of linear, nonlinear; read-only
+    uncertainty: lumped  # default uncertainty model: lumped or field; one of lumped, field; read-only
+    sigma_samples: 100  # default n_s, samples of sigma_omega1; in [2, 1e+09]; read-only
+    sigma_seed: 0  # default seed of the sigma_omega1 samples; >= 0; read-only
     max_samples: 200000  # most samples per design a request may ask for; >= 2; read-only
     max_designs: 5000  # most designs in one EvaluateDesigns request; >= 1; read-only
     max_total_samples: 5000000  # most designs x samples (model runs) in one request; a nonlinear run counts 500 linear ones, a FORM analysis 50 runs; >= 2; read-only
+    max_request_seconds: 120.0  # longest predicted computation of one request (from this node's model cost, measured at start-up); longer ones are refused, with the estimate [s]; in [0.1, 86400]; read-only
     max_concurrent: 2  # evaluations computed at the same time (threads); more requests wait, refusals never do; in [1, 64]; read-only
     model_threads: 1  # threads of each large model call of this process (1: several workers share the cores; raise it for a lone worker); in [1, 256]; read-only
 
@@ -63,14 +64,14 @@
     seed: 1  # headless: seed of the optimiser's random generator; -1 = the default; >= 0; read-only
     method: form  # headless: reliability method: form (improved HL-RF), mcs (plain Monte Carlo), lhs (Latin hypercube, the paper's MCS), is (importance sampling at the FORM design point); '' = the default; one of form, mcs, lhs, is; read-only
     fidelity: linear  # headless: model of the limit state: linear (the linearised model solved exactly by modal superposition) or nonlinear (Eq. 9 integrated, implicit midpoint); '' = the default; one of linear, nonlinear; read-only
-    output_dir: ""  # headless: folder of the result files (empty: output_root/<problem>); read-only
+    output_dir: ""  # headless: folder of the result files, inside the optimiser's results root (output_root; a relative one is taken from it; empty: output_root/<problem>); read-only
     resume: false  # headless: continue from the checkpoint in output_dir, if there is one (generations more than the run had extends it); read-only
     samples: 0  # headless: samples per design of the sampling methods (default 15000 for mcs and lhs, 2000 for is); 0 = the default; >= 2; read-only
     reliability_seed: 0  # headless: seed of the reliability samples, common to all designs; -1 = the default; >= 0; read-only
     uncertainty: lumped  # headless: uncertain inputs: lumped E, rho, m_p (D9) or KL random fields of E(x), rho(x) (D10); '' = the default; one of lumped, field; read-only
     crossover_prob: 0.8  # headless: SBX crossover probability (the paper's crossover rate); 0.0 = the default; in [0, 1]; read-only
     no_plots: false  # headless: do not write the PNG plots; read-only
-    output_root: results  # folder of the results of goals that name none; read-only
+    output_root: results  # results root: the only folder the optimiser writes into (goals' output_dir inside it; a relative root is the node's working directory's); read-only
     chunks: 0  # chunks per generation (0: the servers found when a run starts); fixed for a run; in [0, 10000]
     call_timeout: 120.0  # hard limit of one EvaluateDesigns call [s]; in [0.1, 86400]
     discovery_timeout: 30.0  # waiting for a reliability server [s]; in [0.1, 86400]

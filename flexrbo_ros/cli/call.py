@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 
 from flexrbo_ros.cli.common import CLIError, add_design_argument, print_json, print_table, reliability_rows, seconds
@@ -80,8 +79,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         add_option(p, opt, **({"default": opt.unset} if opt.name in ("generations", "samples") else {}),
                    **({"flag": "--reliability-seed"} if opt.name == "reliability_seed" else {}))
     p.add_argument("--out", metavar="DIR", default="", dest="output_dir",
-                   help="results folder on the optimiser's machine, a relative one taken from this shell's folder "
-                   "(default: the optimiser's output_root/<problem>)")
+                   help="results folder inside the optimiser's results root (its output_root), a relative one taken "
+                   "from it (default: output_root/<problem>)")
     add_option(p, G["resume"])
     add_option(p, G["no_plots"])
     _common(p, 0.0)
@@ -133,15 +132,14 @@ def _designs(args, suite) -> int:
 
 def _goals(args):
     """One goal's fields per reliability bound (several bounds: ``--out``/R<value> each)."""
-    from flexrbo_ros.optimisation.output import bound_folder
+    from flexrbo_ros.optimisation.run import bound_folder
     from flexrbo_ros.service.declarations import OPTIMISE_GOAL
 
     if not 0 < args.crossover_prob <= 1:  # the goal reserves 0 for "the default" (0.8)
         raise CLIError(f"--crossover-prob must be in (0, 1] over ROS (0 means the default in an Optimise goal), "
                        f"got {args.crossover_prob:g}")
     bounds = args.min_reliability if args.min_reliability is not None else [0.0]
-    # a relative --out means this shell's folder (the optimiser resolves paths against its own): sent absolute
-    out = os.path.abspath(args.output_dir) if args.output_dir else ""
+    out = args.output_dir  # a folder inside the optimiser's results root (a relative one is taken from it)
     for r in bounds:
         fields = given(args, OPTIMISE_GOAL.without("min_reliability"))
         fields.update(min_reliability=float(r),

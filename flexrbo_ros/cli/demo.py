@@ -99,7 +99,7 @@ def _optimise(args, suite, out: str):
     from flexrbo_ros.cli.optimise import ProgressBar
 
     goal = dict(problem=args.problem, population=args.population, generations=args.generations, seed=args.seed,
-                method="form", output_dir=out)
+                method="form", output_dir=".")  # the optimiser's results root is the demo's folder
     print(f"flexrbo demo: optimising {args.problem} ({args.population} x {args.generations}, FORM) through "
           f"{suite.name('optimiser', 'optimise')} ...", flush=True)
     bar = _FeedbackBar(ProgressBar(args.problem), args.generations)
@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"flexrbo demo: starting the suite (simulator, {args.workers} reliability workers, optimiser) in ROS "
           f"domain {domain} ({why}), localhost only", flush=True)
     t_start = time.monotonic()
-    suite = Suite(args.workers, env=env, echo=shares)
+    suite = Suite(args.workers, env=env, echo=shares, node_args={"optimiser": ["-p", f"output_root:={out}"]})
     try:
         suite.start()
         if not suite.wait_for_discovery(30.0):

@@ -135,7 +135,8 @@ class OptimiserNode(Node):
         final = RemoteEvaluator(**common, quantities=REPORTED, skip_infeasible_reliability=False, n_chunks=1)
         log(f"{job.spec.label}: population {job.settings.population}, {job.settings.generations} generations, seed "
             f"{job.settings.seed}, {job.evaluation.method}; {chunks} chunk(s) per generation; output {job.output_dir}")
-        run = self.current_run = Run(job.spec, job.output_dir, resume=job.resume, plots=job.plots, note=log)
+        run = self.current_run = Run(job.spec, job.output_dir, resume=job.resume, plots=job.plots, note=log,
+                                     root=self.output_root)
         outcome = run.execute(params=self.params, evaluation=job.evaluation, settings=job.settings,
                               evaluator=evaluator, final_evaluator=final, resume_generations=job.resume_generations,
                               progress=progress, cancel=cancel)

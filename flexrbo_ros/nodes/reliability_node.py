@@ -51,9 +51,9 @@ from flexrbo_ros.model import parallel
 from flexrbo_ros.service import answers, queries
 from flexrbo_ros.service.declarations import (EVALUATE_DESIGNS, EVALUATE_RELIABILITY, NAMESPACE, RELIABILITY,
                                               RELIABILITY_NODE, ServiceDefaults)
-from flexrbo_ros.service.evaluate import evaluate_designs, evaluate_reliability
+from flexrbo_ros.service.evaluate import evaluate_designs, evaluate_reliability, seconds_per_run
 
-from .rosutil import declare_options, fill, model_parameters, set_result, spin_node
+from .rosutil import declare_options, fill, model_parameters, spin_node
 
 #: depth of the services' request (and response) queues
 SERVICE_QUEUE = 1000
@@ -72,9 +72,8 @@ class ReliabilityNode(Node):
         self.max_concurrent = values["max_concurrent"]
         parallel.set_threads(values["model_threads"])
         self.params = model_parameters(self)
-        self.defaults = self._defaults_from({})
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.add_post_set_parameters_callback(self._after_set_parameters)
+        self.defaults = ServiceDefaults(**{name: values[name] for name in _DEFAULTS_FIELDS})
+        self.seconds_per_run = seconds_per_run(self.params)
 
         self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=self.max_concurrent,
                                                            thread_name_prefix="evaluation")
@@ -95,26 +94,15 @@ class ReliabilityNode(Node):
                                f".../{EVALUATE_DESIGNS} (defaults: {self.defaults.method}, {self.defaults.fidelity}, "
                                f"{self.defaults.uncertainty}; {self.max_concurrent} at a time)")
 
-    # -- parameters -------------------------------------------------------------------
-    def _defaults_from(self, changes: dict[str, Any]) -> ServiceDefaults:
-        values = {name: self.get_parameter(name).value for name in _DEFAULTS_FIELDS}
-        values.update({k: v for k, v in changes.items() if k in _DEFAULTS_FIELDS})
-        return ServiceDefaults(**values)
-
-    def _on_set_parameters(self, params):
-        try:
-            self._defaults_from({p.name: p.value for p in params})
-        except ValueError as exc:
-            return set_result(False, str(exc))
-        return set_result(True)
-
-    def _after_set_parameters(self, params) -> None:
-        self.defaults = self._defaults_from({p.name: p.value for p in params})
-
     # -- computing off the executor -------------------------------------------------------
-    async def _compute(self, fn: Callable[..., Any], *args: Any) -> Any:
-        """Run ``fn(*args)`` in the pool and await it without blocking an executor thread."""
+    async def _compute(self, fn: Callable[..., Any], *args: Any) -> tuple[Any, float]:
+        """Run ``fn(*args)`` in the pool and await it without blocking an executor thread:
+        its result and its own time [s] (the wait for a free thread left out)."""
         done: Future = Future()
+
+        def timed() -> tuple[Any, float]:
+            t = time.perf_counter()
+            return fn(*args), time.perf_counter() - t
 
         def finished(cf: concurrent.futures.Future) -> None:
             if self._closing.is_set():
@@ -129,7 +117,7 @@ class ReliabilityNode(Node):
             except InvalidHandle:  # destroyed between the check above and here
                 pass
 
-        self._pool.submit(fn, *args).add_done_callback(finished)
+        self._pool.submit(timed).add_done_callback(finished)
         return await done
 
     def _log_if_long(self, what: str, q: queries.ReliabilityQuery) -> None:
@@ -149,14 +137,15 @@ class ReliabilityNode(Node):
         d = request.design
         try:
             query = queries.reliability_query([d.hub_inertia, d.thickness, d.width], request.method, request.samples,
-                                         request.seed, request.fidelity, request.uncertainty,
-                                         defaults=self.defaults, params=self.params)
+                                              request.seed, request.fidelity, request.uncertainty,
+                                              defaults=self.defaults, params=self.params,
+                                              seconds_per_run=self.seconds_per_run)
         except queries.RequestError as exc:
             self._refused("evaluate_reliability", str(exc))
             return fill(response, answers.refusal_reliability_fields(str(exc), request.method))
         self._log_if_long("evaluate_reliability", query)
         try:
-            fields = await self._compute(evaluate_reliability, query, self.params)
+            fields, _ = await self._compute(evaluate_reliability, query, self.params)
         except Exception as exc:  # the library refused (ValueError) or failed: answer, keep serving
             self._refused("evaluate_reliability", f"{type(exc).__name__}: {exc}")
             return fill(response, answers.refusal_reliability_fields(f"evaluation failed: {exc}", query.method))
@@ -165,14 +154,13 @@ class ReliabilityNode(Node):
         return fill(response, fields)
 
     async def _on_evaluate_designs(self, request, response):
-        t0 = time.perf_counter()
         try:
             designs = [[d.hub_inertia, d.thickness, d.width] for d in request.designs]
             query = queries.designs_query(
                 designs if designs else [], bool(request.compute_reliability), request.method, request.samples,
                 request.seed, request.fidelity, request.uncertainty, request.sigma_samples, request.sigma_seed,
                 list(request.quantities), bool(request.skip_infeasible_reliability),
-                defaults=self.defaults, params=self.params)
+                defaults=self.defaults, params=self.params, seconds_per_run=self.seconds_per_run)
         except queries.RequestError as exc:
             self._refused("evaluate_designs", str(exc))
             response.success = False
@@ -181,7 +169,7 @@ class ReliabilityNode(Node):
         if query.compute_reliability:
             self._log_if_long("evaluate_designs", query.reliability)
         try:
-            records = await self._compute(evaluate_designs, query, self.params)
+            records, elapsed_s = await self._compute(evaluate_designs, query, self.params)
         except Exception as exc:
             self._refused("evaluate_designs", f"{type(exc).__name__}: {exc}")
             response.success = False
@@ -189,7 +177,7 @@ class ReliabilityNode(Node):
             return response
         response.objectives = [fill(Objectives(), r) for r in records]
         response.success = True
-        response.elapsed_s = time.perf_counter() - t0
+        response.elapsed_s = elapsed_s
         what = "objectives" + (f" and {query.reliability.method} reliability" if query.compute_reliability else "")
         response.message = f"{len(records)} designs: {what} in {response.elapsed_s:.3f} s"
         with self._lock:

@@ -128,7 +128,7 @@ def save_checkpoint(path: str | os.PathLike, state: dict, problem: Any) -> None:
     _Pickler(buf, problem).dump(state)
     payload = buf.getvalue()
     mac = hmac.new(_key(create=True), payload, hashlib.sha256).digest()
-    atomic_write_bytes(Path(path), _MAGIC + mac + payload)
+    atomic_write_bytes(Path(path), _MAGIC + mac + payload, mode=0o600)  # a signed pickle is the user's alone
 
 
 def load_checkpoint(path: str | os.PathLike, problem: Any) -> dict:

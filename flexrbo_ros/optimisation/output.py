@@ -243,67 +243,13 @@ def plot_optima(results: Sequence[OptimisationResult], path) -> None:
 
 #: every file a run writes into its folder (the checkpoint included)
 RUN_FILES = (RESULT_JSON, SOLUTIONS_CSV, HISTORY_CSV, FRONT_PNG, HYPERVOLUME_PNG, CHECKPOINT)
-#: what a run with several bounds R(l) writes beside its R<value>/ folders
-BOUND_PLOTS = ("fronts.png", "optima.png")
-
-
-def bound_folder(out_dir, min_reliability: float) -> Path:
-    """``out_dir/R<value>``: the folder of one bound R(l) of a run with several."""
-    return Path(out_dir) / f"R{float(min_reliability):.12g}"
-
-
-def clear_run_files(out_dir, names: Iterable[str] = RUN_FILES, *, keep_folders: Iterable[Path] | None = None) -> list[Path]:
-    """Remove the files an earlier run left in ``out_dir``, so that a folder never mixes
-    two runs: ``names``, and unless ``keep_folders`` is None, also the ``R<value>/`` folders
-    of an earlier run with several bounds that are not among them (only when they hold
-    nothing but run files). Returns what was removed."""
-    removed = []
-    for name in names:
-        p = Path(out_dir) / name
-        if p.is_file():
-            p.unlink()
-            removed.append(p)
-    if keep_folders is not None:
-        keep = {Path(k).resolve() for k in keep_folders}
-        for d in sorted(Path(out_dir).glob("R*")):
-            if d.is_dir() and d.resolve() not in keep and all(f.name in RUN_FILES for f in d.iterdir()):
-                for f in d.iterdir():
-                    f.unlink()
-                d.rmdir()
-                removed.append(d)
-    return removed
-
-
-def clear_on_first_generation(progress, out_dir, note, *, names: Iterable[str] = RUN_FILES[:-1],
-                              keep_folders: Iterable[Path] | None = None):
-    """``progress`` that first removes an earlier run's files from ``out_dir`` (see
-    :func:`clear_run_files`; the checkpoint is left out, the new run has just written
-    its own) once the new run has finished its first generation: a run refused or
-    failing at its start leaves the earlier results as they were. ``note(removed)`` is
-    called with what was removed, if anything."""
-    state = {"done": False}
-
-    def wrapped(rec):
-        if not state["done"]:
-            state["done"] = True
-            removed = clear_run_files(out_dir, names, keep_folders=keep_folders)
-            if removed:
-                note(removed)
-        if progress is not None:
-            progress(rec)
-
-    return wrapped
-
-
 def write_outputs(result: OptimisationResult, out_dir, *, plots: bool = True) -> dict[str, Path]:
     """result.json, solutions.csv, history.csv, hypervolume.png (progress per generation:
     the hypervolume, or a GA's best objective) and (two objectives) front.png into
     ``out_dir``; returns the paths. Without ``plots``, plots of an
-    earlier run are removed."""
+    earlier run are left to the caller (:class:`~.run.Run` removes those it wrote)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    if not plots:
-        clear_run_files(out, (FRONT_PNG, HYPERVOLUME_PNG))
     paths = {"json": out / RESULT_JSON, "csv": out / SOLUTIONS_CSV, "history": out / HISTORY_CSV}
     atomic_write_json(paths["json"], result_json(result))
     atomic_write_text(paths["csv"], solutions_csv(result))
@@ -322,11 +268,6 @@ def result_json(result: OptimisationResult) -> dict:
     return to_jsonable(result.to_dict())
 
 
-def checkpoint_path(out_dir) -> Path:
-    return Path(out_dir) / CHECKPOINT
-
-
-__all__ = ["write_outputs", "clear_run_files", "clear_on_first_generation", "bound_folder", "RUN_FILES",
-           "BOUND_PLOTS", "result_json", "solutions_csv", "history_csv", "plot_front",
+__all__ = ["write_outputs", "RUN_FILES", "result_json", "solutions_csv", "history_csv", "plot_front",
            "plot_fronts_by_bound", "plot_convergence", "plot_optima", "problem_title", "axis_label",
-           "why_infeasible", "checkpoint_path", "CHECKPOINT"]
+           "why_infeasible", "CHECKPOINT"]

@@ -31,7 +31,7 @@ def run_problem(ctx, name: str, bound: float | None):
     OptimisationResult returned."""
     from flexrbo_ros.optimisation.checkpoint import CheckpointError
     from flexrbo_ros.optimisation.problems import problem_spec
-    from flexrbo_ros.optimisation.run import Run
+    from flexrbo_ros.optimisation.run import Run, checkpoint_path
     from flexrbo_ros.optimisation.settings import EvaluationSettings, OptimiserSettings
 
     spec = problem_spec(name, bound)
@@ -43,13 +43,13 @@ def run_problem(ctx, name: str, bound: float | None):
     code = library_fingerprint()
     stamp = folder / CODE_FILE
     same_code = stamp.is_file() and stamp.read_text().strip() == code
-    if (folder / "checkpoint.pkl").exists() and not same_code:
+    if checkpoint_path(folder).exists() and not same_code:
         ctx.note(f"{spec.label}: the run in {folder} was computed by other library code; running it afresh")
     try:  # the report owns its runs' folders: nothing of an earlier run there is kept apart
-        outcome = Run(spec, folder, resume=same_code, clear=()).execute(**options)
+        outcome = Run(spec, folder, resume=same_code, clear=(), protect=False).execute(**options)
     except CheckpointError as exc:  # another scale, other parameters, or not resumable: run it afresh
         ctx.note(f"{spec.label}: {str(exc).removesuffix('; start the run afresh')}; running it afresh")
-        outcome = Run(spec, folder, clear=()).execute(**options)
+        outcome = Run(spec, folder, clear=(), protect=False).execute(**options)
     atomic_write_text(stamp, code + "\n")
     res = outcome.result
     ctx.note(f"{spec.label}: {len(res.solutions)} solution(s), {res.evaluations} designs in {time.perf_counter() - t:.1f} s")

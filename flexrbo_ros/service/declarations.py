@@ -73,7 +73,8 @@ OPTIMISE_GOAL = OptionSet([
     replace(_O["seed"], unset=-1),
     replace(_E["method"], unset=""),
     replace(_E["fidelity"], unset=""),
-    Option("output_dir", str, "", "folder of the result files (empty: output_root/<problem>)"),
+    Option("output_dir", str, "", "folder of the result files, inside the optimiser's results root (output_root; a "
+           "relative one is taken from it; empty: output_root/<problem>)"),
     Option("resume", bool, False, "continue from the checkpoint in output_dir, if there is one (generations more "
            "than the run had extends it)"),
     replace(_E["samples"], default=0, unset=0, hi=UINT32_MAX),
@@ -94,23 +95,29 @@ MODEL_OPTIONS = OptionSet([
 @dataclass(frozen=True)
 class ServiceDefaults:
     """What the empty fields of a request stand for, and the limits of one request: the
-    reliability node's parameters of the same names. The limits are read-only (set at
-    start-up, from a parameter file or ``--ros-args``): they protect the server from its
-    clients."""
+    reliability node's parameters of the same names. All are read-only (set at start-up,
+    from a parameter file or ``--ros-args``): a default changed by one client would change
+    what every other client that leaves the field empty gets, and the limits protect the
+    server from its clients."""
 
-    method: str = as_field(_E["method"], help="default reliability method of requests that name none")
-    samples: int = as_field(_E["samples"], default=0, lo=0, hi=10**9,
+    method: str = as_field(_E["method"], help="default reliability method of requests that name none", read_only=True)
+    samples: int = as_field(_E["samples"], default=0, lo=0, hi=10**9, read_only=True,
                             help="default samples per design of mcs/lhs/is (0: the library's, 15000 for mcs/lhs, "
                                  "2000 for is)")
-    seed: int = as_field(_E["seed"], help="default seed of the reliability samples")
-    fidelity: str = as_field(_E["fidelity"], help="default model of the limit state: linear or nonlinear")
-    uncertainty: str = as_field(_E["uncertainty"], help="default uncertainty model: lumped or field")
-    sigma_samples: int = as_field(_E["sigma_samples"], hi=10**9, help="default n_s, samples of sigma_omega1")
-    sigma_seed: int = as_field(_E["sigma_seed"], help="default seed of the sigma_omega1 samples")
+    seed: int = as_field(_E["seed"], help="default seed of the reliability samples", read_only=True)
+    fidelity: str = as_field(_E["fidelity"], help="default model of the limit state: linear or nonlinear",
+                             read_only=True)
+    uncertainty: str = as_field(_E["uncertainty"], help="default uncertainty model: lumped or field", read_only=True)
+    sigma_samples: int = as_field(_E["sigma_samples"], hi=10**9, help="default n_s, samples of sigma_omega1",
+                                  read_only=True)
+    sigma_seed: int = as_field(_E["sigma_seed"], help="default seed of the sigma_omega1 samples", read_only=True)
     max_samples: int = option(200_000, "most samples per design a request may ask for", lo=2, read_only=True)
     max_designs: int = option(5_000, "most designs in one EvaluateDesigns request", lo=1, read_only=True)
     max_total_samples: int = option(5_000_000, "most designs x samples (model runs) in one request; a nonlinear "
                                     "run counts 500 linear ones, a FORM analysis 50 runs", lo=2, read_only=True)
+    max_request_seconds: float = option(120.0, "longest predicted computation of one request (from this node's "
+                                        "model cost, measured at start-up); longer ones are refused, with the "
+                                        "estimate", unit="s", lo=0.1, hi=86400.0, read_only=True)
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -130,7 +137,8 @@ RELIABILITY_NODE = options_of(ServiceDefaults) + OptionSet([
 
 #: the optimiser node's parameters: the goal's fields for a headless run, then its own
 OPTIMISER_NODE = OptionSet(replace(o, help="headless: " + o.help, read_only=True) for o in OPTIMISE_GOAL) + OptionSet([
-    Option("output_root", str, "results", "folder of the results of goals that name none", read_only=True),
+    Option("output_root", str, "results", "results root: the only folder the optimiser writes into (goals' "
+           "output_dir inside it; a relative root is the node's working directory's)", read_only=True),
     Option("chunks", int, 0, "chunks per generation (0: the servers found when a run starts); fixed for a run",
            lo=0, hi=10_000),
     Option("call_timeout", float, 120.0, "hard limit of one EvaluateDesigns call", unit="s", lo=0.1, hi=86400.0),

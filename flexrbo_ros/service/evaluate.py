@@ -27,6 +27,20 @@ from .queries import DesignsQuery, ReliabilityQuery
 SELECTIVE = ("mass", "actuator_power", "sigma_omega1", "static_tip_deflection", "omega1")
 
 
+def seconds_per_run(params: ManipulatorParameters, rows: int = 2000) -> float:
+    """[s] this process's cost of one linear model run of the limit state, measured on
+    ``rows`` samples of the nominal design (what the request time limit predicts with)."""
+    import numpy as np
+
+    from flexrbo_ros.model.dynamics import tip_vibration
+    from flexrbo_ros.model.uncertainty import UncertaintyModel, standard_normal_samples
+
+    u = standard_normal_samples(rows, UncertaintyModel(params, "lumped").dim, seed=0)
+    t = time.perf_counter()
+    tip_vibration(params.design.to_array()[None], params, u)
+    return (time.perf_counter() - t) / rows
+
+
 def evaluate_reliability(query: ReliabilityQuery, params: ManipulatorParameters) -> dict[str, Any]:
     """EvaluateReliability.Response fields for a validated single-design query."""
     t = time.perf_counter()

@@ -24,6 +24,7 @@ from flexrbo_ros.model.parameters import ManipulatorParameters, ParameterError, 
 from flexrbo_ros.optimisation.driver import OptimiserSettings
 from flexrbo_ros.optimisation.evaluation import EvaluationSettings
 from flexrbo_ros.optimisation.problems import ProblemSpec, problem_spec
+from flexrbo_ros.optimisation.run import inside_root
 from flexrbo_ros.options import OptionError
 from flexrbo_ros.reliability.limit_state import DEFAULT_SAMPLES
 
@@ -128,6 +129,22 @@ def _samples(method: str, samples: int, defaults: ServiceDefaults, K: int) -> in
     return samples
 
 
+def _check_time(method: str, samples: int | None, K: int, fidelity: str, defaults: ServiceDefaults,
+                seconds_per_run: float | None) -> None:
+    """Refuse a request whose predicted computation, from the node's measured cost of one
+    linear model run, exceeds ``max_request_seconds`` (a service call cannot be cancelled)."""
+    if not seconds_per_run:
+        return
+    runs = K * ((samples or 0) + (FORM_RUNS if method in ("form", "is") else 0))
+    runs *= NONLINEAR_COST if fidelity == "nonlinear" else 1
+    predicted = runs * seconds_per_run
+    if predicted > defaults.max_request_seconds:
+        raise RequestError(f"this request would take about {predicted:.0f} s here ({runs} linear model runs at "
+                           f"{1e6 * seconds_per_run:.0f} us each, measured at start-up); this node allows "
+                           f"{defaults.max_request_seconds:g} s per request (max_request_seconds): split it or ask "
+                           f"for fewer samples")
+
+
 def _check_nonlinear_work(method: str, samples: int | None, K: int, defaults: ServiceDefaults) -> None:
     """A nonlinear run costs about NONLINEAR_COST linear ones: bound the work, not the count."""
     runs = (samples or 0) + (FORM_RUNS if method in ("form", "is") else 0)
@@ -143,7 +160,8 @@ def _check_nonlinear_work(method: str, samples: int | None, K: int, defaults: Se
 def reliability_query(designs: Any, method: Any = "", samples: Any = 0, seed: Any = -1,
                       fidelity: Any = "", uncertainty: Any = "", *,
                       defaults: ServiceDefaults | None = None,
-                      params: ManipulatorParameters | None = None) -> ReliabilityQuery:
+                      params: ManipulatorParameters | None = None,
+                      seconds_per_run: float | None = None) -> ReliabilityQuery:
     """Validate the fields of an EvaluateReliability request (or the reliability part of
     an EvaluateDesigns request); ``designs`` is ``(3,)`` or ``(K, 3)``."""
     defaults = defaults or ServiceDefaults()
@@ -153,6 +171,7 @@ def reliability_query(designs: Any, method: Any = "", samples: Any = 0, seed: An
     n = _samples(v["method"], int(samples), defaults, len(x))
     if v["fidelity"] == "nonlinear":
         _check_nonlinear_work(v["method"], n, len(x), defaults)
+    _check_time(v["method"], n, len(x), v["fidelity"], defaults, seconds_per_run)
     return ReliabilityQuery(x, v["method"], n, int(v["seed"]), v["fidelity"], v["uncertainty"])
 
 
@@ -161,14 +180,16 @@ def designs_query(designs: Any, compute_reliability: Any = False, method: Any = 
                   seed: Any = -1, fidelity: Any = "", uncertainty: Any = "", sigma_samples: Any = 0,
                   sigma_seed: Any = -1, quantities: Sequence[str] = (), skip_infeasible_reliability: Any = False,
                   *, defaults: ServiceDefaults | None = None,
-                  params: ManipulatorParameters | None = None) -> DesignsQuery:
+                  params: ManipulatorParameters | None = None,
+                  seconds_per_run: float | None = None) -> DesignsQuery:
     """Validate the fields of an EvaluateDesigns request."""
     defaults = defaults or ServiceDefaults()
     opts = DESIGNS_REQUEST
     compute = opts["compute_reliability"].check(compute_reliability)
     skip = opts["skip_infeasible_reliability"].check(skip_infeasible_reliability)
     wanted = opts["quantities"].check(quantities)
-    rq = reliability_query(designs, method, samples, seed, fidelity, uncertainty, defaults=defaults, params=params)
+    rq = reliability_query(designs, method, samples, seed, fidelity, uncertainty, defaults=defaults, params=params,
+                           seconds_per_run=seconds_per_run if compute else None)
     n_s = opts["sigma_samples"].resolve(sigma_samples, defaults.sigma_samples)
     if not 2 <= n_s <= defaults.max_samples:
         raise RequestError(f"sigma_samples must be in 2..{defaults.max_samples}, got {n_s}")
@@ -181,8 +202,7 @@ def designs_query(designs: Any, compute_reliability: Any = False, method: Any = 
 
 def default_output_dir(root: str, spec: ProblemSpec) -> str:
     """``root/<problem>`` (``root/<problem>_R<R(l)>`` with a reliability bound)."""
-    name = spec.name + (f"_R{spec.min_reliability:g}" if spec.reliability_constraint else "")
-    return os.path.join(root, name)
+    return os.path.join(root, spec.name + (f"_R{spec.min_reliability:g}" if spec.reliability_constraint else ""))
 
 
 def _goal_fields(args: Sequence[Any], kwargs: Mapping[str, Any]) -> dict[str, Any]:
@@ -221,6 +241,9 @@ def optimise_job(*fields: Any, output_root: str = "results", **named: Any) -> Op
         raise
     except (OptionError, ValueError) as exc:  # the declarations' and the library's own checks
         raise RequestError(str(exc)) from None
-    out = v["output_dir"].strip() or default_output_dir(output_root, spec)
+    try:  # the optimiser writes only under its results root
+        out = str(inside_root(output_root, v["output_dir"].strip() or default_output_dir(output_root, spec)))
+    except ValueError as exc:
+        raise RequestError(str(exc)) from None
     return OptimiseJob(spec, settings, evaluation, out, v["resume"], not v["no_plots"],
                        resume_generations=v["resume"] and not given["generations"])

@@ -90,10 +90,10 @@ def test_runs_with_several_bounds_and_single_runs_replace_each_other(tmp_path, c
     assert (tmp_path / "result.json").is_file()
     rc, _, err = _run(capsys, *base, "--min-reliability", "0.1", "0.2")
     assert rc == 0, err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["R0.1", "R0.2", "optima.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["R0.1", "R0.2", "manifest.json", "optima.png"]
     rc, _, err = _run(capsys, *base, "--min-reliability", "0.1", "0.3", "--no-plots")
     assert rc == 0, err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["R0.1", "R0.3"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["R0.1", "R0.3", "manifest.json"]
     assert _run(capsys, *base)[0] == 0
     assert not any(p.name.startswith("R") for p in tmp_path.iterdir()) and (tmp_path / "result.json").is_file()
     rc, _, err = _run(capsys, *base, "--min-reliability", "0.5", "0.5")

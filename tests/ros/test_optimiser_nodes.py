@@ -75,7 +75,7 @@ class _Run:
 
 def test_action_run_equals_the_in_process_run(ros_env, nodes, tmp_path):
     nodes("reliability_node", env=ros_env, name="reliability_1")
-    nodes("optimiser_node", env=ros_env, params={"output_root": str(tmp_path / "runs")})
+    nodes("optimiser_node", env=ros_env, params={"output_root": str(tmp_path)})
     call = nodes.run(cli_argv("call", "optimise", "--problem", "II-d", "--population", "10", "--generations", "3",
                               "--out", str(tmp_path / "call"), "--json"), env=ros_env, name="call")
     ref = in_process("II-d", 10, 3)
@@ -92,15 +92,16 @@ def test_action_run_equals_the_in_process_run(ros_env, nodes, tmp_path):
 
     # headless: the same problem from the node's parameters, run once, exit 0
     headless = nodes("optimiser_node", env=ros_env, name="headless", wait=False,
-                     params={"problem": "II-d", "population": 10, "generations": 3,
-                             "output_dir": str(tmp_path / "headless"), "no_plots": True})
+                     params={"problem": "II-d", "population": 10, "generations": 3, "output_root": str(tmp_path),
+                             "output_dir": "headless", "no_plots": True})
     assert headless.wait(timeout=180) == 0, headless.output
     same_run(json.loads((tmp_path / "headless" / "result.json").read_text()), ref)
 
     # an optimiser in another namespace does not use /flexrbo's server (a remapped
     # namespace isolates a suite), unless told to look at the whole graph
     for ns, code in ((None, 1), ("/", 0)):
-        params = {"problem": "II-d", "population": 10, "generations": 3, "output_dir": str(tmp_path / f"ns{code}"),
+        params = {"problem": "II-d", "population": 10, "generations": 3, "output_root": str(tmp_path),
+                  "output_dir": str(tmp_path / f"ns{code}"),
                   "no_plots": True, "discovery_timeout": 3.0} | ({"server_namespace": ns} if ns else {})
         argv = node_argv("optimiser_node", "elsewhere", params)
         other = nodes.run(argv + ["-r", "__ns:=/team_b"], env=ros_env, name=f"elsewhere{code}")
@@ -109,12 +110,13 @@ def test_action_run_equals_the_in_process_run(ros_env, nodes, tmp_path):
             assert "no flexrbo_interfaces/srv/EvaluateDesigns server found" in other.output, other.output
 
 
-def test_two_workers_share_generations_and_losing_one_loses_nothing(ros_env, nodes):
+def test_two_workers_share_generations_and_losing_one_loses_nothing(ros_env, nodes, tmp_path):
     from action_msgs.msg import GoalStatus
 
     nodes("reliability_node", env=ros_env, name="reliability_1")
     victim = nodes("reliability_node", env=ros_env, name="reliability_2")
-    opt = nodes("optimiser_node", env=ros_env, params={"straggler_min_wait": 1.0, "straggler_slack": 3.0})
+    opt = nodes("optimiser_node", env=ros_env, params={"straggler_min_wait": 1.0, "straggler_slack": 3.0,
+                                                        "output_root": str(tmp_path)})
     opt.wait_for_line(r"reliability servers \(2\)", timeout=30)  # discovery takes a moment
     with RosClient(ros_env) as c:
         run = _Run(c, _goal(problem="II-d", population=12, generations=GENS, output_dir=""))
@@ -142,7 +144,9 @@ def test_cancel_and_a_refused_goal(ros_env, nodes, tmp_path):
     from action_msgs.msg import GoalStatus
 
     nodes("reliability_node", env=ros_env, name="reliability_1")
-    opt = nodes("optimiser_node", env=ros_env)
+    opt = nodes("optimiser_node", env=ros_env, params={"output_root": str(tmp_path)})
+    blocked = tmp_path / "blocked"
+    blocked.write_text("a file where a folder would be")
     with RosClient(ros_env) as c:
         run = _Run(c, _goal(problem="II-d", population=10, generations=200, output_dir=str(tmp_path / "cancel")))
         run.wait_generation(2)
@@ -162,8 +166,11 @@ def test_cancel_and_a_refused_goal(ros_env, nodes, tmp_path):
                              (_goal(problem="II-d", min_reliability=0.5), "no bound"),
                              (_goal(problem="I-b", population=2), "population"),
                              # an output folder it cannot create: a reason, not an empty message
-                             (_goal(problem="I-b", population=8, generations=2, output_dir="/proc/flexrbo-no"),
-                              "/proc/flexrbo-no")):
+                             (_goal(problem="I-b", population=8, generations=2, output_dir=str(blocked / "sub")),
+                              "blocked/sub cannot be created"),
+                             # outside its results root: refused, the root not named
+                             (_goal(problem="I-b", population=8, generations=2, output_dir="/etc"),
+                              "outside the optimiser's results root")):
             status, result = _Run(c, goal).result(timeout=30)
             assert status == GoalStatus.STATUS_ABORTED and not result.success
             assert reason in result.message, result.message
@@ -182,7 +189,7 @@ def test_goals_at_the_edges_two_at_once_cancel_at_once_and_shutdown(ros_env, nod
     from flexrbo_interfaces.action import Optimise
 
     nodes("reliability_node", env=ros_env, name="reliability_1")
-    opt = nodes("optimiser_node", env=ros_env)
+    opt = nodes("optimiser_node", env=ros_env, params={"output_root": str(tmp_path)})
     earlier = tmp_path / "earlier"
     with RosClient(ros_env) as c:
         status, result = _Run(c, _goal(problem="II-d", population=8, generations=2,
@@ -209,10 +216,11 @@ def test_goals_at_the_edges_two_at_once_cancel_at_once_and_shutdown(ros_env, nod
         status, result = _Run(c, _goal(problem="II-d", population=8, generations=2, resume=True,
                                        output_dir=str(tmp_path / "fresh"))).result(timeout=120)
         assert result.success and "no checkpoint in" in result.message and "started afresh" in result.message
+        (tmp_path / "blocked").write_text("a file where a folder would be")
         status, result = _Run(c, _goal(problem="I-b", population=8, generations=2,
-                                       output_dir="/proc/flexrbo-no")).result(timeout=30)
+                                       output_dir=str(tmp_path / "blocked" / "sub"))).result(timeout=30)
         assert status == GoalStatus.STATUS_ABORTED  # logged at ERROR
-        assert "output_dir /proc/flexrbo-no cannot be created" in result.message, result.message
+        assert f"output_dir {tmp_path / 'blocked' / 'sub'} cannot be created" in result.message, result.message
         run = _Run(c, _goal(problem="II-d", population=10, generations=400, output_dir=str(tmp_path / "stop")))
         run.wait_generation(2)
         opt.proc.send_signal(signal.SIGINT)
@@ -228,6 +236,7 @@ def test_a_headless_run_stopped_by_a_signal_exits_130_and_keeps_its_checkpoint(r
     out = tmp_path / "headless"
     run = nodes("optimiser_node", env=ros_env, name="headless", wait=False,
                 params={"problem": "II-d", "population": 10, "generations": 400, "output_dir": str(out),
+                        "output_root": str(tmp_path),
                         "no_plots": True})
     deadline = time.monotonic() + 120
     while not (out / "checkpoint.pkl").exists():

@@ -137,7 +137,9 @@ def test_bad_request_flood_leaves_the_node_serving(ros_env, nodes):
         assert params["max_samples"].integer_value == 200000
         refused = c.set_parameters("/flexrbo/reliability_1", max_samples=10**9)
         assert not refused[0].successful and "read-only" in refused[0].reason
-        assert c.set_parameters("/flexrbo/reliability_1", samples=1000)[0].successful
+        # nor change what the others get when they leave a field empty (issue 15)
+        refused = c.set_parameters("/flexrbo/reliability_1", samples=1000)
+        assert not refused[0].successful and "read-only" in refused[0].reason
     assert proc.proc.poll() is None, proc.output
     assert "Traceback" not in proc.output
 
