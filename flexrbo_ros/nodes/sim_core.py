@@ -19,13 +19,16 @@ last external torque command, if that command is younger than ``torque_timeout``
 seconds of simulation time; after the timeout the command falls back to zero. Commands
 are clipped to ``max_torque_command``; should the state still diverge (non-finite; a
 command of 10 N m held for about a second spins the hub fast enough), the simulator
-starts a new run from rest at the hub angle reached, drops the command and says so in
-:attr:`SimulatorCore.events`. When :data:`MAX_DIVERGED_RUNS` runs in a row diverge (a
-design that cannot be simulated at this step, or commands that keep driving it there),
-the simulator holds the link at rest, starting no more runs and ignoring commands
-(:attr:`SimulatorCore.halted`, said once in the events), until a setting of the
-simulation changes (design, random parameters, seed, uncertainty, model parameters),
-:meth:`SimulatorCore.reset` or :meth:`SimulatorCore.start_manoeuvre`.
+starts a new run from rest at the hub angle reached, drops that command (later ones
+apply) and says so in :attr:`SimulatorCore.events`. A divergence counts as the design's
+own when the run without commands diverges too (integrated to the run's end once);
+only those count: when :data:`MAX_DIVERGED_RUNS` runs in a row diverge by
+themselves (a design that cannot be simulated at this step), the simulator holds the
+link at rest, starting no more runs and ignoring commands (:attr:`SimulatorCore.halted`,
+said once in the events), until a setting of the simulation changes (design, random
+parameters, seed, uncertainty, model parameters), :meth:`SimulatorCore.reset` or
+:meth:`SimulatorCore.start_manoeuvre`. Commands that drive a stable design to divergence
+never lock it: each such run restarts and the commands keep working.
 
 With ``random_parameters`` each run draws the uncertain inputs ``u`` (D9/D10) from
 ``numpy.random.default_rng([seed, run])``: reproducible per run, independent across runs.
@@ -197,6 +200,7 @@ class SimulatorCore:
         self._diverged = 0  # runs in a row that diverged
         self._kept: tuple[tuple, np.ndarray, np.ndarray] | None = None  # (key, q (n+1, 1, d), v)
         self._replay: tuple[np.ndarray, np.ndarray] | None = None
+        self._free: tuple | None = None  # (run key, q, v, steps): the run without commands, checked so far
         self._record: tuple[list, list] | None = None
         self.start_run()
 
@@ -246,6 +250,8 @@ class SimulatorCore:
         # an identical earlier run (mean inputs, same design, parameters and grid): replay it
         key = (tuple(design[0]), id(s.params), s.uncertainty, n, dt) if (u is None and s.reuse_runs) else None
         self._run_key = key
+        if key is None or self._free is None or self._free[0] != key:  # a run of its own: check it anew
+            self._free = (key, self.q, self.v, 0)
         self._replay = self._record = None
         if key is not None and self._kept is not None and self._kept[0] == key:
             self._replay = (self._kept[1], self._kept[2])
@@ -346,26 +352,8 @@ class SimulatorCore:
             with np.errstate(all="ignore"):  # a diverging state is caught below, not warned about
                 self.q, self.v = self.integrator.step(self.q, self.v, np.array([tau]))
             if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v))):
-                # a new run from rest at the orientation the hub had reached (the angle
-                # wrapped to (-pi, pi]: the same pose, and an angle the diverging steps had
-                # driven to 1e198 rad would spoil every later run); the command that drove
-                # it there is dropped
                 self.q = q_before
-                angle = math.remainder(self.hub_angle, 2.0 * math.pi) if math.isfinite(self.hub_angle) else 0.0
-                self.events.append(f"the state diverged at {self.time_from_start:.4f} s of run {run.index} "
-                                   f"(hub torque {tau:.4g} N m): a new run from rest at hub angle "
-                                   f"{angle:.6g} rad; the torque command is dropped")
-                self._command = None
-                self._diverged += 1
-                if self._diverged >= MAX_DIVERGED_RUNS:
-                    self.halted = True
-                    self.events.append(
-                        f"the state diverged in {self._diverged} runs in a row"
-                        f"{' (with torque commands)' if cmd is not None else ''}: design "
-                        f"{self.settings.design.to_array().tolist()} is not simulated stably at dt = {run.dt:g} s; "
-                        f"holding the link at rest, torque commands ignored (change design.*, or call "
-                        f"~/start_manoeuvre or ~/reset)")
-                self.start_run(angle)
+                self._on_divergence(k, tau, cmd)
                 return
             if k + 1 == run.steps:  # a whole run without divergence
                 self._diverged = 0
@@ -381,6 +369,50 @@ class SimulatorCore:
         self._last_tau = tau
         self.step_index = k + 1
         self.sim_time += run.dt
+
+    def _on_divergence(self, k: int, tau: float, cmd: float | None) -> None:
+        """The state diverged at step ``k``: a new run from rest at the orientation the hub
+        had reached (the angle wrapped to (-pi, pi]: the same pose, and an angle the
+        diverging steps had driven to 1e198 rad would spoil every later run); the command
+        that drove it there is dropped, later ones apply. Only a divergence the design
+        makes by itself (the run without commands diverges too) counts towards the hold."""
+        run = self.run
+        angle = math.remainder(self.hub_angle, 2.0 * math.pi) if math.isfinite(self.hub_angle) else 0.0
+        self._command = None
+        by_command = cmd is not None and self._stable_without_commands()
+        self.events.append(f"the state diverged at {self.time_from_start:.4f} s of run {run.index} "
+                           f"(hub torque {tau:.4g} N m{', the commanded torque drove it' if by_command else ''}): "
+                           f"a new run from rest at hub angle {angle:.6g} rad; the torque command is dropped"
+                           + ("; later commands apply" if by_command else ""))
+        if not by_command:
+            self._diverged += 1
+            if self._diverged >= MAX_DIVERGED_RUNS:
+                self.halted = True
+                self.events.append(
+                    f"the state diverged in {self._diverged} runs in a row without torque commands driving it: design "
+                    f"{self.settings.design.to_array().tolist()} is not simulated stably at dt = {run.dt:g} s; "
+                    f"holding the link at rest, torque commands ignored (change design.*, or call "
+                    f"~/start_manoeuvre or ~/reset)")
+        self.start_run(angle)
+
+    def _stable_without_commands(self) -> bool:
+        """True when this run, integrated from rest under its feed-forward torque alone,
+        stays finite to its end (at most :data:`MAX_STEPS_PER_CALL` steps: what one
+        :meth:`advance` integrates). A design that diverges by itself under no command
+        often diverges far sooner under one (h = 10 um: 2 ms under 0.5 N m, 19 ms
+        without), so the whole run is the test, not the step reached. Integrated from the
+        step this run was last checked to; for mean inputs once per design."""
+        steps = min(self.run.steps, MAX_STEPS_PER_CALL)
+        if self._kept is not None and self._run_key is not None and self._kept[0] == self._run_key:
+            return True  # this standard run (mean inputs) finished without diverging
+        key, q, v, done = self._free
+        with np.errstate(all="ignore"):
+            for j in range(done, steps):
+                q, v = self.integrator.step(q, v, self._tau_mid[j:j + 1])
+                if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                    return False
+        self._free = (key, q, v, max(done, steps))
+        return True
 
     def advance(self, duration: float) -> list[Sample]:
         """Integrate ``duration`` seconds of simulation time (whole steps, at most

@@ -25,6 +25,13 @@ Stamps are ROS time (the node's clock): the time at which the sample's simulated
 is reached at the current ``real_time_factor``. So they follow the clock at any factor
 and across changes of it, and increase strictly; ``time_from_start`` carries the
 simulated time of the run. The hub angle is continuous (never wrapped).
+
+The simulation is paced by the wall clock (``real_time_factor``), its timer too, and the
+stamps are ROS time. With ``use_sim_time`` the ROS time is /clock's: while it does not
+advance (no /clock yet, or /clock stopped) for :data:`CLOCK_STALL` seconds, the
+simulator stops publishing rather than stamp samples with a time no clock of the system
+shows, and says so once, with the reason; when /clock advances again it resumes from
+where it stopped.
 """
 
 from __future__ import annotations
@@ -34,6 +41,8 @@ import time
 from typing import Any
 
 from geometry_msgs.msg import Point
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.time import Duration, Time
@@ -55,6 +64,13 @@ JOINT = "hub_joint"
 #: at most this much simulation time is computed per timer tick; beyond it the simulator
 #: falls behind real time (it never tries to catch up by more)
 MAX_LAG = 0.25
+#: [s] of wall-clock time without the ROS time advancing (use_sim_time without /clock)
+#: after which the simulator stops publishing and says why
+CLOCK_STALL = 1.0
+USE_SIM_TIME = ("use the ROS time of /clock for the stamps; the simulation stays paced by the wall clock "
+                "(real_time_factor). While /clock does not advance (none published yet, or it stopped) the "
+                "simulator publishes nothing, says so once and resumes when /clock advances: a sample "
+                "stamped with a time no clock of the system shows would be misplaced by every consumer")
 
 
 class SimulatorNode(Node):
@@ -105,10 +121,16 @@ class SimulatorNode(Node):
         self.create_service(Trigger, "~/start_manoeuvre", self._on_start)
         self.create_service(Trigger, "~/reset", self._on_reset)
 
+        self.set_descriptor("use_sim_time", ParameterDescriptor(name="use_sim_time", description=USE_SIM_TIME,
+                                                                type=ParameterType.PARAMETER_BOOL))
         self._anchor(0.0)
         self._last_stamp_ns = -1
         self._last_lag_warning = 0.0
-        self.create_timer(1.0 / self.get_parameter("update_rate").value, self._on_timer)
+        self._clock_seen = (self.get_clock().now().nanoseconds, time.monotonic())  # (ROS time [ns], wall [s])
+        self._paused = False  # waiting for the ROS time to advance (see _clock_advancing)
+        # a steady timer: one on the ROS clock never fires while /clock stands still
+        self.create_timer(1.0 / self.get_parameter("update_rate").value, self._on_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"simulating {self.core.run.describe()}; publishing tip_state, joint_states, "
                                f"link_marker at real-time factor {self.get_parameter('real_time_factor').value:g}")
 
@@ -177,7 +199,33 @@ class SimulatorNode(Node):
         self._ros0 = self.get_clock().now()
         self._rtf = self.get_parameter("real_time_factor").value
 
+    def _clock_advancing(self) -> bool:
+        """False while the ROS time has stood still for CLOCK_STALL s of wall time under
+        use_sim_time (said once per stop); on its first advance after that, the pacing
+        and the stamps are anchored anew at the current simulation time."""
+        clock = self.get_clock()
+        now_ns, wall = clock.now().nanoseconds, time.monotonic()
+        if now_ns != self._clock_seen[0]:
+            self._clock_seen = (now_ns, wall)
+            if self._paused:
+                self._paused = False
+                self._anchor(self.core.sim_time)
+                self._last_stamp_ns = min(self._last_stamp_ns, self._ros0.nanoseconds - 1)  # the clock may jump back
+                self.get_logger().info("the ROS time advances again: publishing tip_state, joint_states and "
+                                       "link_marker again")
+            return True
+        if self._paused or not clock.ros_time_is_active or wall - self._clock_seen[1] < CLOCK_STALL:
+            return not self._paused
+        self._paused = True
+        self.get_logger().warning(
+            f"not publishing tip_state, joint_states or link_marker: use_sim_time is true and the ROS time has not "
+            f"advanced for {CLOCK_STALL:g} s (no /clock message yet, or /clock stopped); the stamps are ROS time, so "
+            f"the simulator waits for /clock (publish it, or set use_sim_time false)")
+        return False
+
     def _on_timer(self) -> None:
+        if not self._clock_advancing():
+            return
         rtf = self._rtf
         target = self._sim0 + (time.monotonic() - self._wall0) * rtf
         lag = target - self.core.sim_time
