@@ -214,6 +214,27 @@ def warn_if_name_taken(node: Node, every_s: float = 5.0) -> None:
     node.create_timer(every_s, check)
 
 
+#: the environment of ROS 2 security (SROS2) that rcl reads at init and node creation
+SECURITY_VARIABLES = ("ROS_SECURITY_ENABLE", "ROS_SECURITY_STRATEGY", "ROS_SECURITY_KEYSTORE",
+                      "ROS_SECURITY_ENCLAVE_OVERRIDE")
+
+
+def middleware_refusal(exc: Exception) -> str:
+    """One line for an rcl error at init or node creation (rcl appends source locations
+    and may span lines), naming the security settings of the environment, if any: they
+    are the usual cause (the PyPI wheels' Fast DDS has no DDS Security, docs/security.md)."""
+    import re
+
+    text = "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+    text = re.sub(r",? at /\S+:\d+", "", text).strip()
+    given = [f"{k}={os.environ[k]}" for k in SECURITY_VARIABLES if os.environ.get(k)]
+    if given:
+        unset = ("; ROS_SECURITY_KEYSTORE is not set" if os.environ.get("ROS_SECURITY_ENABLE", "").lower() == "true"
+                 and not os.environ.get("ROS_SECURITY_KEYSTORE") else "")
+        text += f" (security settings: {', '.join(given)}{unset}; see docs/security.md of flexrbo_ros)"
+    return f"the ROS middleware refused to start: {text}"
+
+
 def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence[str] | None = None,
               after: Callable[[Node, Any], int] | None = None) -> int:
     """``main`` of a node: init with the ROS arguments, spin, stop cleanly.
@@ -224,15 +245,32 @@ def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence
     the node cleanly (exit status 0): first ``node.prepare_shutdown()`` if the node has
     one (to stop work in flight), then the executor, the node and rclpy. ``make_node`` may raise ``ValueError`` for bad
     parameters or ``OSError`` for an unreadable file: the message is printed, exit status 2.
+    An rcl error of init or node creation (security settings the middleware cannot
+    honour, an enclave missing from the keystore) is one line too, exit status 2.
     """
+    import warnings
+
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
     keep_freed_memory()  # the model's temporaries stay mapped between requests (flexrbo_ros.allocator)
     argv = list(sys.argv if args is None else args)
-    init(argv)
+    prog = os.path.basename(argv[0]) if argv else "node"
+    try:
+        init(argv)
+    except _rclpy.RCLError as exc:
+        print(f"{prog}: error: {middleware_refusal(exc)}", file=sys.stderr)
+        return 2
     node = None
     code = 0
     executor = SingleThreadedExecutor() if threads <= 0 else MultiThreadedExecutor(num_threads=threads)
     try:
-        node = make_node()
+        try:
+            with warnings.catch_warnings():  # rclpy's own follow-up warning of a node it could not create
+                warnings.filterwarnings("ignore", "Failed to fini rosout publisher", RuntimeWarning)
+                node = make_node()
+        except _rclpy.RCLError as exc:
+            print(f"{prog}: error: {middleware_refusal(exc)}", file=sys.stderr)
+            return 2
         warn_if_name_taken(node)
         executor.add_node(node)
         if after is not None:
