@@ -16,6 +16,8 @@ import pytest
 from _nodeutil import RosClient, node_argv, nodes  # noqa: F401  (nodes is a fixture)
 from test_optimiser_nodes import _goal, _Run, in_process, same_run
 
+pytestmark = pytest.mark.slow
+
 GENS = 12
 POP = 12
 #: [s] the issue's bound: a goal whose last worker is gone fails within this
