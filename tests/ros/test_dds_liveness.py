@@ -1,7 +1,7 @@
-"""Liveness of the optimiser's workers, told from the graph (issue 15, items 1 and 2),
-with real processes over DDS: both workers killed mid-goal, and one killed and
-restarted under its name. Small problems (II-d, 12 designs) so that each test stays
-within about a minute on two shared cores."""
+"""Liveness of the optimiser's workers, told from the graph (issue 15, item 1), with
+real processes over DDS: both workers killed mid-goal. A small problem (II-d, 12
+designs); the wait after the kill is bounded by the issue's 60 s. The helpers here
+serve test_dds_worker_restart.py (item 2) too."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from _nodeutil import RosClient, node_argv, nodes  # noqa: F401  (nodes is a fixture)
+from _nodeutil import RosClient, nodes  # noqa: F401  (nodes is a fixture)
 from test_optimiser_nodes import _goal, _Run, in_process, same_run
 
 pytestmark = pytest.mark.slow
@@ -106,45 +106,3 @@ def _log_time(line: str) -> float | None:
     """The wall-clock time [s since the epoch] of an rcl console line ``[LEVEL] [t] ...``."""
     m = re.match(r"\[\w+\] \[(\d+\.\d+)\]", line)
     return float(m.group(1)) if m else None
-
-
-@pytest.mark.xfail(strict=True, reason="issue 15: a worker restarted under its name after a backup call "
-                   "overtook it stays in the pool's slow set and is never used again")
-def test_a_worker_killed_and_restarted_mid_goal_is_used_again_within_two_generations(ros_env, nodes):
-    from action_msgs.msg import GoalStatus
-
-    def worker(name: str, spin=None):
-        # its served requests are logged at debug level: the evidence that it is used
-        p = nodes.run(node_argv("reliability_node", name) + ["--log-level", f"flexrbo.{name}:=debug"], env=ros_env,
-                      name=name)
-        serving = lambda: any("]: serving " in line for line in p.lines)  # noqa: E731
-        assert (spin or (lambda done, t: p.wait_for_line(r"\]: serving ", timeout=t)))(serving, 60), p.output
-        return p
-
-    nodes("reliability_node", env=ros_env, name="reliability_1")
-    victim = worker("reliability_2")
-    opt = nodes("optimiser_node", env=ros_env, params={"straggler_min_wait": 1.0, "straggler_slack": 3.0})
-    opt.wait_for_line(r"reliability servers \(2\)", timeout=30)
-    gens = 40
-    with RosClient(ros_env) as c:
-        # LHS with 2,000 samples per design: generations of a few seconds, longer than a
-        # restarted worker takes to be discovered (1-2 s here)
-        run = _TimedRun(c, _goal(problem="II-d", population=POP, generations=gens, output_dir="", method="lhs",
-                                 samples=2000))
-        assert run.generation_reached(2, 120)
-        os.kill(victim.proc.pid, signal.SIGKILL)
-        assert run.generation_reached(4, 120)  # the survivor took its share over
-        back = worker("reliability_2", spin=run.spin_until)  # the goal's feedback keeps arriving meanwhile
-        t_back = next(_log_time(line) for line in back.lines if "]: serving " in line)
-        # generation g_back + 1 was under way when it came back; g_back + 2 and g_back + 3
-        # are the two that start after it
-        g_back = max(f.generation for t, f in run.arrivals if t <= t_back)
-        assert run.generation_reached(g_back + 3, 120) and not run.result_future.done(), "run ended too soon"
-        t_due = next(t for t, f in run.arrivals if f.generation >= g_back + 3)
-        served = [t for t in map(_log_time, (ln for ln in back.lines if "designs: objectives" in ln)) if t]
-        print(f"restarted worker: first answer {served[0] - t_back:.1f} s after it served again" if served
-              else f"restarted worker: no answer in the {t_due - t_back:.1f} s (2 generations) after it served again")
-        assert served and served[0] <= t_due, f"the restarted worker answered nothing up to generation {g_back + 3}"
-        fut = run.handle.cancel_goal_async()
-        assert c.spin_until(fut.done, 30)
-        assert run.result(timeout=60)[0] == GoalStatus.STATUS_CANCELED
