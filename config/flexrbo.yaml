@@ -51,7 +51,7 @@
     max_samples: 200000  # most samples per design a request may ask for; >= 2; read-only
     max_designs: 5000  # most designs in one EvaluateDesigns request; >= 1; read-only
     max_total_samples: 5000000  # most designs x samples (model runs) in one request; a nonlinear run counts 500 linear ones, a FORM analysis 50 runs; >= 2; read-only
-    max_request_seconds: 120.0  # longest predicted computation of one request (from this node's model cost, measured at start-up); longer ones are refused, with the estimate [s]; in [0.1, 86400]; read-only
+    max_request_seconds: 60.0  # longest predicted computation of one request (from this node's model cost, measured at start-up); longer ones are refused, with the estimate [s]; in [0.1, 86400]; read-only
     max_concurrent: 2  # evaluations computed at the same time (threads); more requests wait, refusals never do; in [1, 64]; read-only
     model_threads: 1  # threads of each large model call of this process (1: several workers share the cores; raise it for a lone worker); in [1, 256]; read-only
 

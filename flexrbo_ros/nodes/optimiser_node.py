@@ -123,14 +123,24 @@ class OptimiserNode(Node):
         return optimise_job(**{k: fields[k] for k in self.GOAL_FIELDS}, output_root=self.output_root)
 
     def run_job(self, job: OptimiseJob, *, progress: Callable | None = None,
-                cancel: Callable[[], bool] | None = None) -> tuple[Run, RunOutcome]:
-        """Run a validated job on the reliability servers through the run pipeline."""
+                cancel: Callable[[], bool] | None = None,
+                on_wait: Callable[[str], None] | None = None) -> tuple[Run, RunOutcome]:
+        """Run a validated job on the reliability servers through the run pipeline;
+        ``on_wait(text)`` is told what a generation waits for, every few seconds."""
         log = self.get_logger().info
+        wait_log = self.get_logger().warning
+
+        def waiting(text: str) -> None:
+            wait_log(f"{job.spec.label}: {text}")
+            if on_wait is not None:
+                on_wait(text)
+
         self.pool.settings = self._pool_settings()
         chunks = int(self.get_parameter("chunks").value)
         if chunks == 0:
             chunks = len(self.pool.wait_for_servers(self.pool.settings.discovery_timeout, cancel, settle=3.0))
-        common = dict(spec=job.spec, params=self.params, settings=job.evaluation, pool=self.pool, cancel=cancel, log=log)
+        common = dict(spec=job.spec, params=self.params, settings=job.evaluation, pool=self.pool, cancel=cancel, log=log,
+                      on_wait=waiting)
         evaluator = RemoteEvaluator(**common, n_chunks=chunks)
         final = RemoteEvaluator(**common, quantities=REPORTED, skip_infeasible_reliability=False, n_chunks=1)
         log(f"{job.spec.label}: population {job.settings.population}, {job.settings.generations} generations, seed "
@@ -159,15 +169,24 @@ class OptimiserNode(Node):
             result.success, result.message = False, str(exc)
             return result
 
+        last = [Optimise.Feedback(), time.monotonic()]  # the last generation's feedback, and when it was sent
+
         def feedback(rec) -> None:
+            last[:] = [Optimise.Feedback(generation=int(rec.generation), evaluations=int(rec.evaluations),
+                                         non_dominated=int(rec.n_nondominated), hypervolume=float(rec.hypervolume),
+                                         elapsed_s=float(rec.elapsed_s)), time.monotonic()]
+            goal_handle.publish_feedback(last[0])
+
+        def waiting(text: str) -> None:  # the last generation's numbers, and what it waits for
+            fb, sent = last
             goal_handle.publish_feedback(Optimise.Feedback(
-                generation=int(rec.generation), evaluations=int(rec.evaluations),
-                non_dominated=int(rec.n_nondominated), hypervolume=float(rec.hypervolume),
-                elapsed_s=float(rec.elapsed_s)))
+                generation=fb.generation, evaluations=fb.evaluations, non_dominated=fb.non_dominated,
+                hypervolume=fb.hypervolume, elapsed_s=fb.elapsed_s + time.monotonic() - sent, status=text))
 
         self.current_run = None
         try:
-            run, outcome = self.run_job(job, progress=feedback, cancel=lambda: goal_handle.is_cancel_requested)
+            run, outcome = self.run_job(job, progress=feedback, cancel=lambda: goal_handle.is_cancel_requested,
+                                        on_wait=waiting)
         except GOAL_FAILURES as exc:
             return self._stopped(goal_handle, job, exc, result)
         except Exception as exc:  # a bug: the client still gets a reason, and the node serves on
@@ -177,6 +196,15 @@ class OptimiserNode(Node):
             result.message = f"internal error: {type(exc).__name__}: {exc} (see the optimiser's log)"
             return result
         return self._finish(goal_handle, outcome, result)
+
+    @staticmethod
+    def _public(message: str) -> str:
+        """``message`` without the path of the checkpoint key (the one path outside the
+        results root a run's errors name): remote clients learn nothing of the node's files."""
+        from flexrbo_ros.optimisation.checkpoint import key_path
+
+        return message.replace(str(key_path()), "the optimiser's checkpoint key").replace(
+            " (FLEXRBO_CHECKPOINT_KEY)", "")
 
     def _stopped(self, goal_handle, job: OptimiseJob, exc: BaseException, result):
         """The result of a goal that stopped before its end (it keeps its checkpoint)."""
@@ -193,6 +221,7 @@ class OptimiserNode(Node):
                           if kept else f"{exc}")
         if self.pool.stopping.is_set():
             result.message = f"the optimiser is shutting down: {result.message}"
+        result.message = self._public(result.message)
         return result
 
     def _finish(self, goal_handle, outcome: RunOutcome, result):

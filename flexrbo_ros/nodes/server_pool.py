@@ -41,6 +41,66 @@ from .work_split import Assignment, BatchFailed, Gather
 
 #: [s] between graph checks (servers gone or back), timeouts and straggler checks of a batch
 GRAPH_CHECK = 0.2
+#: [s] between two liveness probes of a server (a parameter request to its node)
+PROBE_PERIOD = 1.0
+#: [s] a server that answered nothing, neither a probe nor a request, this long is taken as
+#: dead: its service name may stay in the graph long after (held by this node's clients,
+#: and by the middleware until its lease ends)
+DEAD_AFTER = 5.0
+#: [s] between two "waiting for a server" reports while no server is alive
+WAIT_REPORT = 5.0
+
+
+class Liveness:
+    """Which servers answer, told within seconds: each server's node is asked for a
+    parameter (``~/get_parameters``, which a worker answers while it computes) every
+    PROBE_PERIOD; one that answers nothing for DEAD_AFTER is dead until it answers again
+    (a worker restarted under its name does, and is used again)."""
+
+    def __init__(self, node: Node, group):
+        self.node, self.group = node, group
+        self._clients: dict[str, Any] = {}
+        self._probes: dict[str, tuple[float, Any]] = {}  #: server -> (sent at, future)
+        self.last_seen: dict[str, float] = {}
+        self.dead: set[str] = set()
+
+    def seen(self, server: str, now: float) -> bool:
+        """``server`` answered: True when it was dead (it is back)."""
+        self.last_seen[server] = now
+        back = server in self.dead
+        self.dead.discard(server)
+        return back
+
+    def probe(self, servers, now: float) -> None:
+        """Ask each of ``servers`` not asked in the last PROBE_PERIOD (nor with a probe in
+        flight for less than DEAD_AFTER)."""
+        from rcl_interfaces.srv import GetParameters
+
+        for server in servers:
+            sent = self._probes.get(server)
+            if sent is not None and (now - sent[0] < PROBE_PERIOD or (not sent[1].done() and now - sent[0] < DEAD_AFTER)):
+                continue
+            client = self._client(server)
+            if sent is not None and not sent[1].done():
+                client.remove_pending_request(sent[1])  # unanswered: no leak of pending futures
+            fut = client.call_async(GetParameters.Request(names=[]))
+            fut.add_done_callback(lambda f, s=server: f.cancelled() or f.exception() or self.seen(s, time.monotonic()))
+            self._probes[server] = (now, fut)
+
+    def silent(self, server: str, now: float) -> bool:
+        """No answer from ``server`` for DEAD_AFTER (it is then counted dead)."""
+        if now - self.last_seen.setdefault(server, now) > DEAD_AFTER:
+            self.dead.add(server)
+            return True
+        return False
+
+    def _client(self, server: str):
+        from rcl_interfaces.srv import GetParameters
+
+        if server not in self._clients:
+            self._clients[server] = self.node.create_client(GetParameters, f"{server.rsplit('/', 1)[0]}/get_parameters",
+                                                            callback_group=self.group)
+        return self._clients[server]
 
 
 class Cancelled(RuntimeError):
@@ -79,7 +139,8 @@ class ServerPool:
         self.group = ReentrantCallbackGroup()
         self._clients: dict[str, Any] = {}
         self._lock = threading.Lock()
-        self.slow: set[str] = set()  #: overtaken by a backup, not heard of since
+        self.slow: set[str] = set()  #: overtaken by a backup in the last batch: not first in the next
+        self.liveness = Liveness(node, self.group)
         self.time_per_design: float | None = None  #: running estimate [s]
         self.last_report: BatchReport | None = None
         #: set when the node shuts down: a batch in flight stops at once (Cancelled)
@@ -103,8 +164,9 @@ class ServerPool:
             return c
 
     def ready(self) -> list[str]:
-        """Servers in the graph whose client has matched them (requests get through)."""
-        return [n for n in self.names_in_graph() if self.client(n).service_is_ready()]
+        """Servers in the graph whose client has matched them (requests get through), but
+        those found dead (see :class:`Liveness`)."""
+        return [n for n in self.names_in_graph() if n not in self.liveness.dead and self.client(n).service_is_ready()]
 
     def wait_for_servers(self, timeout: float, cancel: Callable[[], bool] | None = None,
                          settle: float = 0.0) -> list[str]:
@@ -115,6 +177,7 @@ class ServerPool:
         deadline = time.monotonic() + timeout
         while True:
             self.check_stopping()
+            self.liveness.probe([n for n in self.names_in_graph() if n in self.liveness.dead], time.monotonic())
             found = self.ready()
             if found and settle > 0:
                 t_settle = time.monotonic() + settle
@@ -134,10 +197,12 @@ class ServerPool:
 
     # -- one batch ------------------------------------------------------------------------
     def evaluate(self, designs: np.ndarray, request: Mapping[str, Any], *, n_chunks: int | None = None,
-                 cancel: Callable[[], bool] | None = None) -> list[dict[str, Any]]:
-        """Objectives fields of every design, gathered from the servers (design order)."""
+                 cancel: Callable[[], bool] | None = None,
+                 on_wait: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
+        """Objectives fields of every design, gathered from the servers (design order);
+        ``on_wait(text)`` is told every WAIT_REPORT while no server is alive."""
         servers = self.wait_for_servers(self.settings.discovery_timeout, cancel)
-        batch = _Batch(self, designs, request, servers, n_chunks, cancel)
+        batch = _Batch(self, designs, request, servers, n_chunks, cancel, on_wait)
         try:
             batch.run()
         finally:
@@ -145,7 +210,7 @@ class ServerPool:
         self.last_report = batch.report()
         if batch.gather.failed:
             raise BatchFailed(batch.gather.error)
-        self.slow |= batch.gather.slow_servers()
+        self.slow = batch.gather.slow_servers()
         rate = batch.gather.time_per_item()
         if rate is not None:
             self.time_per_design = rate if self.time_per_design is None else 0.5 * (self.time_per_design + rate)
@@ -156,9 +221,9 @@ class _Batch:
     """One population sent to the pool: its calls in flight and the answers coming back."""
 
     def __init__(self, pool: ServerPool, designs: np.ndarray, request: Mapping[str, Any], servers: list[str],
-                 n_chunks: int | None, cancel: Callable[[], bool] | None):
+                 n_chunks: int | None, cancel: Callable[[], bool] | None, on_wait: Callable[[str], None] | None):
         s = pool.settings
-        self.pool, self.designs, self.cancel = pool, designs, cancel
+        self.pool, self.designs, self.cancel, self.on_wait = pool, designs, cancel, on_wait
         self.template = {k: v for k, v in request.items() if k != "designs"}
         self.t0 = time.monotonic()
         self.gather = Gather(len(designs), servers, now=self.t0, n_chunks=n_chunks, max_attempts=s.max_attempts,
@@ -168,6 +233,9 @@ class _Batch:
         self.futures: dict[int, tuple[Any, Any, int]] = {}
         self.server_s: list[float] = []
         self.waiting_since: float | None = None
+        self.reported = 0.0
+        for server in servers:
+            pool.liveness.seen(server, self.t0)
 
     def send(self, a: Assignment) -> None:
         req = fill(EvaluateDesigns.Request(), self.template)
@@ -206,6 +274,7 @@ class _Batch:
             err = "no response"
         if server is not None:
             self.pool.slow.discard(server)
+            self.pool.liveness.seen(server, now)
         if err is not None:
             retries = g.on_failure(token, err, now)
         elif not res.success:
@@ -221,27 +290,40 @@ class _Batch:
             self.send(a)
 
     def check_graph(self, now: float) -> None:
-        """Servers gone or back, timeouts, stragglers; and how long no server has been up."""
-        g, pool = self.gather, self.pool
+        """Servers gone (out of the graph, or silent) or back, timeouts, stragglers; and how
+        long no server has been up."""
+        g, pool, live = self.gather, self.pool, self.pool.liveness
         present = set(pool.names_in_graph())
+        live.probe(present, now)
         for server in list(g.alive):
-            if server not in present:
+            if server not in present or live.silent(server, now):
+                why = "out of the graph" if server not in present else f"silent for {DEAD_AFTER:g} s"
+                g.events.append(f"{server.rsplit('/', 1)[0]} lost ({why})")
                 for a in g.server_lost(server, now):
                     self.send(a)
         for server in present:
-            if server not in g.alive and pool.client(server).service_is_ready():
+            if server not in g.alive and server not in live.dead and pool.client(server).service_is_ready():
                 g.add_server(server)  # new, or back (restarted under the same name)
+                pool.slow.discard(server)
         for a in g.poll(now):
             self.send(a)
+        self._check_waiting(now)
+
+    def _check_waiting(self, now: float) -> None:
+        """While no server is alive: report the wait, and fail after discovery_timeout."""
+        g, timeout = self.gather, self.pool.settings.discovery_timeout
         if not g.waiting_for_server:
             self.waiting_since = None
             return
         self.waiting_since = self.waiting_since or now
         if self.cancel is not None and self.cancel():
             raise Cancelled("cancelled while waiting for a reliability server")
-        if now - self.waiting_since > pool.settings.discovery_timeout:
-            g.error = (f"every reliability server vanished and none came back within "
-                       f"{pool.settings.discovery_timeout:g} s")
+        if self.on_wait is not None and now - self.reported >= WAIT_REPORT:
+            self.reported = now
+            self.on_wait(f"waiting for a reliability server: none alive for {now - self.waiting_since:.0f} s "
+                         f"(the goal fails after {timeout:g} s)")
+        if now - self.waiting_since > timeout:
+            g.error = f"every reliability server vanished and none came back within {timeout:g} s"
 
     def abandon_outstanding(self) -> None:
         """Calls still outstanding (superseded or lost): no leak of pending futures."""
@@ -267,6 +349,7 @@ class RemoteEvaluator(PopulationEvaluator):
     n_chunks: int | None = None
     cancel: Callable[[], bool] | None = None
     log: Callable[[str], None] | None = None
+    on_wait: Callable[[str], None] | None = None
     batches: int = 0
 
     def request(self, want, skip: bool) -> dict[str, Any]:
@@ -280,7 +363,7 @@ class RemoteEvaluator(PopulationEvaluator):
 
     def compute(self, X: np.ndarray, want: tuple[str, ...], skip: bool) -> dict[str, np.ndarray]:
         q = quantities_of(self.pool.evaluate(X, self.request(want, skip), n_chunks=self.n_chunks,
-                                             cancel=self.cancel))
+                                             cancel=self.cancel, on_wait=self.on_wait))
         # what was asked for, and whatever else came back computed (h1/h2 inputs)
         out = {name: q[name] for name in QUANTITIES if name in want or np.all(np.isfinite(q[name]))}
         if "reliability" in want:

@@ -185,7 +185,8 @@ def problem_spec(name: str, min_reliability: float | None = None) -> ProblemSpec
     if spec is None and key.lower() in by_letter:
         spec = by_letter[key.lower()]
     if spec is None:
-        raise ProblemError(f"unknown problem {name!r}; expected one of {', '.join(TABLE3)}")
+        shown = repr(name) if len(repr(name)) <= 40 else repr(name)[:37] + "..."
+        raise ProblemError(f"unknown problem {shown}; expected one of {', '.join(TABLE3)}")
     return spec if min_reliability is None else spec.with_min_reliability(min_reliability)
 
 

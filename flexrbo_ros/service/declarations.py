@@ -115,7 +115,7 @@ class ServiceDefaults:
     max_designs: int = option(5_000, "most designs in one EvaluateDesigns request", lo=1, read_only=True)
     max_total_samples: int = option(5_000_000, "most designs x samples (model runs) in one request; a nonlinear "
                                     "run counts 500 linear ones, a FORM analysis 50 runs", lo=2, read_only=True)
-    max_request_seconds: float = option(120.0, "longest predicted computation of one request (from this node's "
+    max_request_seconds: float = option(60.0, "longest predicted computation of one request (from this node's "
                                         "model cost, measured at start-up); longer ones are refused, with the "
                                         "estimate", unit="s", lo=0.1, hi=86400.0, read_only=True)
 
