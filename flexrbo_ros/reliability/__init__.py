@@ -9,7 +9,8 @@ values, ``g >= 0`` safe. Pure numpy/scipy, no rclpy.
   sampling.
 - :func:`importance_sampling`, :func:`importance_sampling_batch` -- sampling around a
   (FORM) design point.
-- :class:`FormResult`, :class:`SamplingResult` -- results with ``to_dict()``.
+- :class:`FormResult`, :class:`SamplingResult` -- results with ``to_dict()``; their
+  ``status`` is a :class:`FormStatus` or :class:`SamplingStatus` (int enums).
 - :class:`ManipulatorLimitState`, :func:`design_reliability` -- the manipulator's limit
   state ``G = delta_u - delta(x_d, u)`` (D8) and the reliability of K designs at once.
 """
@@ -17,6 +18,7 @@ values, ``g >= 0`` safe. Pure numpy/scipy, no rclpy.
 from flexrbo_ros.reliability.form import form, form_batch
 from flexrbo_ros.reliability.limit_state import METHODS, ManipulatorLimitState, design_reliability
 from flexrbo_ros.reliability.result import FormResult, SamplingResult
+from flexrbo_ros.reliability.status import FormStatus, SamplingStatus
 from flexrbo_ros.reliability.sampling import (
     importance_sampling,
     importance_sampling_batch,
@@ -35,6 +37,8 @@ __all__ = [
     "wilson_interval",
     "FormResult",
     "SamplingResult",
+    "FormStatus",
+    "SamplingStatus",
     "ManipulatorLimitState",
     "design_reliability",
     "METHODS",

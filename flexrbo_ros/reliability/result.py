@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from flexrbo_ros.jsonable import to_jsonable
+from flexrbo_ros.reliability.status import FormStatus, SamplingStatus
 
 __all__ = ["FormResult", "SamplingResult", "to_jsonable"]
 
@@ -114,10 +115,11 @@ class FormResult(_ResultMixin):
     iterations
         Number of FORM iterations = gradient evaluations (summed over multistart starts).
     converged, status, message
-        ``status``: 0 converged, 1 max_iterations reached, 2 evaluation budget exhausted,
-        3 non-finite limit-state value, 4 line search failed, 5 zero gradient, 6 stalled on
-        the limit state without stationarity (kink or noise in g; see ``message``), 7 design
-        point beyond ``beta_max``.
+        ``status`` is a :class:`~flexrbo_ros.reliability.status.FormStatus` (an int):
+        0 converged, 1 max_iterations reached, 2 evaluation budget exhausted, 3 non-finite
+        limit-state value, 4 line search failed, 5 zero gradient, 6 stalled on the limit
+        state without stationarity (kink or noise in g; see ``message``), 7 design point
+        beyond ``beta_max``.
     method
         ``"hlrf"`` or ``"ihlrf"``.
     g0, limit_state_value
@@ -132,7 +134,7 @@ class FormResult(_ResultMixin):
         variables, and the design point in physical units with its names.
     """
 
-    status: int = 0
+    status: FormStatus = FormStatus.CONVERGED
     calls: int = 0
     g0: float = float("nan")
     limit_state_value: float = float("nan")
@@ -184,6 +186,7 @@ class SamplingResult(_ResultMixin):
     iterations
         Number of calls of ``g`` (batches).
     converged, status, message
+        ``status`` is a :class:`~flexrbo_ros.reliability.status.SamplingStatus` (an int).
         ``converged`` is False (``status`` 3) if ``g`` returned non-finite values; those
         samples are counted as failures (conservative) and the count is in ``message``.
         Importance sampling is also not converged (``status`` 4) when no sample fell in
@@ -211,7 +214,7 @@ class SamplingResult(_ResultMixin):
     ci_method: str = "wilson"
     coefficient_of_variation: float = float("nan")
     max_cov: float = 0.1
-    status: int = 0
+    status: SamplingStatus = SamplingStatus.CONVERGED
     seed: int | None = None
     history: list[tuple[np.ndarray, float]] = field(default_factory=list)
     design: np.ndarray | None = None

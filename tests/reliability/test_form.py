@@ -509,12 +509,12 @@ def test_form_batch_equals_separate_calls(options):
         assert all(r.converged for r in batch)
 
 
-def test_form_batch_dims_sequence_and_per_problem_start():
+def test_form_batch_takes_per_problem_starts_and_refuses_a_sequence_for_K():
     u0 = np.array([[0.0, 0.0], [0.1, -0.2], [0.0, 0.3]])
-    batch = form_batch(g_family, [2, 2, 2], u0=u0)
+    batch = form_batch(g_family, 3, 2, u0=u0)
     for k in range(3):
         _same(batch[k], form(_single(k), 2, u0=u0[k]))
     with pytest.raises(ValueError):
-        form_batch(g_family, [2, 3])
+        form_batch(g_family, [2, 3], 2)
     with pytest.raises(ValueError):
-        form_batch(g_family, 3)
+        form_batch(g_family, 3, None)
