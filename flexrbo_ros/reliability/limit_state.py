@@ -35,6 +35,7 @@ from flexrbo_ros.model.uncertainty import UNCERTAINTY_MODES, UncertaintyModel
 from flexrbo_ros.reliability.form import FORM_OPTIONS, check_options, form_batch
 from flexrbo_ros.reliability.result import FormResult, SamplingResult
 from flexrbo_ros.reliability.sampling import DEFAULT_MAX_COV, importance_sampling_batch, monte_carlo_batch
+from flexrbo_ros.reliability.status import SamplingStatus, sampling_message, sampling_phrase
 
 __all__ = ["ManipulatorLimitState", "design_reliability", "METHODS", "FORM_DEFAULTS"]
 
@@ -278,12 +279,11 @@ def design_reliability(
         if f.converged:  # FORM's design point and importance factors, not the nearest sample
             r.design_point = f.design_point.copy()
             r.importance_factors = None if f.importance_factors is None else f.importance_factors.copy()
-        note = ""
         if not f.converged:  # a centre that is not the design point: the variance is anyone's guess
-            note = f" (FORM did not converge: {f.message}; sampled around its last iterate; not converged)"
-            r.converged = False
-            r.status = 4
-        r.message = f"FORM ({f.evaluations} runs, beta={f.beta:.4g}) then " + r.message + note
+            r.converged, r.status = False, SamplingStatus.NOT_INFORMATIVE
+            r.message = sampling_message(r.status, estimate=r.message,
+                                         reason=sampling_phrase("unconverged centre", form=f.message))
+        r.message = sampling_phrase("form centre", evaluations=f.evaluations, beta=f.beta, message=r.message)
     return _annotate(res, ls)
 
 

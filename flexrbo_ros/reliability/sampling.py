@@ -26,9 +26,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.stats import norm
 
-from flexrbo_ros.reliability.checks import count, limit_state_values
-from flexrbo_ros.seeding import check_seed, generator
+from flexrbo_ros.reliability.checks import count, limit_state_values, problem_points, problem_seeds
 from flexrbo_ros.reliability.result import SamplingResult
+from flexrbo_ros.reliability.status import SamplingStatus, sampling_message, sampling_phrase
+from flexrbo_ros.seeding import generator
 
 __all__ = [
     "monte_carlo",
@@ -75,25 +76,20 @@ def _seed_field(seed) -> int | None:
     return int(seed) if isinstance(seed, (int, np.integer)) else None
 
 
-def _is_single_seed(seed) -> bool:
-    return seed is None or isinstance(seed, (int, np.integer, np.random.SeedSequence,
-                                             np.random.Generator, np.random.BitGenerator))
+def _draws(make: Callable[[object], np.ndarray], seeds: list, shared: bool) -> Callable[[int], np.ndarray]:
+    """``draws(k)``: problem k's standard-normal draws ``make(seed_k)``; with one shared
+    seed, the first problem's draws serve every problem (common random numbers)."""
+    cache: list[np.ndarray] = []
 
+    def draws(k: int) -> np.ndarray:
+        if cache:
+            return cache[0]
+        z = make(seeds[k])
+        if shared:
+            cache.append(z)
+        return z
 
-def _seeds(seed, K: int) -> tuple[list, bool]:
-    """Per-problem seeds and whether they are shared (common random numbers)."""
-    if _is_single_seed(seed):
-        return [check_seed(seed)] * K, True
-    if isinstance(seed, (str, bytes)):
-        check_seed(seed)  # one clear error, not a sequence of characters
-    try:
-        seeds = list(seed)
-    except TypeError:
-        raise ValueError(f"seed must be an int, a numpy SeedSequence or Generator, or a sequence of K={K} of "
-                         f"them, got {seed!r}") from None
-    if len(seeds) != K:
-        raise ValueError(f"seed must be one value or a sequence of K={K} seeds, got {len(seeds)}")
-    return [check_seed(v, f"seed[{k}]") for k, v in enumerate(seeds)], False
+    return draws
 
 
 def _lhs_normal(rng: np.random.Generator, samples: int, dim: int) -> np.ndarray:
@@ -112,54 +108,46 @@ def _check_max_cov(max_cov) -> float:
     return float(max_cov)
 
 
-def _sampling_result(*, pf: float, se: float, ci: tuple[float, float], ci_method: str,
-                     design_point, n: int, failures: int, calls: int, nonfinite: int,
-                     method: str, seed, message: str, cov: float, max_cov: float,
-                     ps: float | None = None, ps_ci: tuple[float, float] | None = None,
-                     informative: bool = True, few: str = "") -> SamplingResult:
+def _verdict(*, method: str, failures: int, samples: int, finding: str, nonfinite: int, informative: bool,
+             few: str, cov: float, max_cov: float) -> tuple[SamplingStatus, str]:
+    """Status and message (from the sampling message table) of an estimate described by
+    ``finding``: not informative (no sample in the estimated domain), ``few`` (why its
+    variance rests on too few samples) or a coefficient of variation above ``max_cov``
+    mean not converged; non-finite values of g come first."""
+    estimate = sampling_phrase("estimate", method=method, failures=failures, samples=samples, finding=finding)
+    if not informative:
+        status = SamplingStatus.NOT_INFORMATIVE
+        message = sampling_message(status, estimate=estimate, reason="")
+    elif few or not cov <= max_cov:
+        status = SamplingStatus.COV_ABOVE_MAX
+        message = sampling_message(status, estimate=estimate, reason=few or sampling_phrase("above", max_cov=max_cov),
+                                   remedy="" if few or method == "is" else sampling_phrase("or is"))
+    else:
+        status, message = SamplingStatus.CONVERGED, sampling_message(SamplingStatus.CONVERGED, estimate=estimate)
+    if nonfinite:
+        return SamplingStatus.NON_FINITE, sampling_message(SamplingStatus.NON_FINITE, nonfinite=nonfinite,
+                                                           estimate=message)
+    return status, message
+
+
+def _sampling_result(*, pf: float, se: float, ci: tuple[float, float], ci_method: str, design_point, n: int,
+                     failures: int, calls: int, method: str, seed, status: SamplingStatus, message: str,
+                     cov: float, max_cov: float, ps: float | None = None,
+                     ps_ci: tuple[float, float] | None = None) -> SamplingResult:
     """``ps``/``ps_ci``: the safe probability and its interval when they were estimated
     directly (importance sampling of the safe domain): then ``reliability`` and ``beta``
-    come from them, not from ``1 - pf`` (which loses a small ``ps`` to rounding).
-    ``informative`` False (no sample in the estimated domain): not converged (status 4);
-    ``cov`` (the coefficient of variation of the estimate) above ``max_cov``: not
-    converged (status 5), as with ``few`` (the reason the variance estimate rests on too
-    few samples)."""
+    come from them, not from ``1 - pf`` (which loses a small ``ps`` to rounding)."""
     pf = min(max(pf, 0.0), 1.0)
-    accurate = cov <= max_cov and not few
-    ok = nonfinite == 0 and informative and accurate
-    if informative and few:
-        message += f", {few}: not converged (more samples)"
-    elif informative and not accurate:
-        message += (f", above max_cov {max_cov:g}: not converged "
-                    f"(more samples{', or importance sampling' if method != 'is' else ''})")
-    if nonfinite:
-        message = (f"limit state returned {nonfinite} non-finite value(s); they were counted "
-                   f"as failures (conservative). " + message)
     if ps is None:
         rel, beta, rel_ci = 1.0 - pf, float(norm.isf(pf)), (1.0 - float(ci[1]), 1.0 - float(ci[0]))
     else:
         rel, beta, rel_ci = float(ps), float(norm.ppf(ps)), (float(ps_ci[0]), float(ps_ci[1]))
     return SamplingResult(
-        beta=beta,
-        reliability=rel,
-        failure_probability=pf,
-        design_point=design_point,
-        importance_factors=None,
-        evaluations=int(n),
-        iterations=int(calls),
-        converged=ok,
-        message=message,
-        method=method,
-        std_error=float(se),
-        ci95=(float(ci[0]), float(ci[1])),
-        reliability_ci95=rel_ci,
-        samples=int(n),
-        failures=int(failures),
-        ci_method=ci_method,
-        coefficient_of_variation=float(cov),
-        max_cov=float(max_cov),
-        status=0 if ok else (3 if nonfinite else 4 if not informative else 5),
-        seed=_seed_field(seed),
+        beta=beta, reliability=rel, failure_probability=pf, design_point=design_point, importance_factors=None,
+        evaluations=int(n), iterations=int(calls), converged=status == SamplingStatus.CONVERGED, message=message,
+        method=method, std_error=float(se), ci95=(float(ci[0]), float(ci[1])), reliability_ci95=rel_ci,
+        samples=int(n), failures=int(failures), ci_method=ci_method, coefficient_of_variation=float(cov),
+        max_cov=float(max_cov), status=status, seed=_seed_field(seed),
     )
 
 
@@ -243,38 +231,39 @@ def monte_carlo_batch(g_batch: GBatch, K: int, dim: int, samples: int, *, seed=0
     K, dim, samples = _check_dims(K, dim, samples)
     max_cov = _check_max_cov(max_cov)
     batch_rows = _check_batch_size(batch_size) or min(max(K * samples, 1), DEFAULT_BATCH_ROWS)
-    seeds, shared = _seeds(seed, K)
+    seeds, shared = problem_seeds(seed, K)
     method = "lhs" if sampling == "lhs" else "mcs"
-    cache: dict[str, np.ndarray] = {}
 
-    def draw(k: int) -> np.ndarray:
-        if shared and "u" in cache:
-            return cache["u"]
-        rng = generator(seeds[k])
-        u = _lhs_normal(rng, samples, dim) if sampling == "lhs" else rng.standard_normal((samples, dim))
-        if shared:
-            cache["u"] = u
-        return u
+    def make(s) -> np.ndarray:
+        rng = generator(s)
+        return _lhs_normal(rng, samples, dim) if sampling == "lhs" else rng.standard_normal((samples, dim))
 
     def finish(k: int, u: np.ndarray, vals: np.ndarray, calls: int) -> SamplingResult:
-        bad = ~np.isfinite(vals)
-        failed = bad | (vals < 0.0)
-        failures = int(np.count_nonzero(failed))
-        pf = failures / samples
-        se = math.sqrt(pf * (1.0 - pf) / samples)
-        rarer = min(failures, samples - failures)
-        cov = se / (rarer / samples) if rarer else math.inf  # of the rarer of P_f and R
-        what = (f"coefficient of variation {cov:.3g}" if rarer else
-                f"no {'failed' if failures == 0 else 'safe'} sample, so the coefficient of variation is infinite")
-        return _sampling_result(
-            pf=pf, se=se, ci=wilson_interval(failures, samples),
-            ci_method="wilson", design_point=_most_probable(u, failed), n=samples,
-            failures=failures, calls=calls, nonfinite=int(np.count_nonzero(bad)), method=method,
-            seed=seeds[k], message=f"{method}: {failures} failures in {samples} samples, {what}",
-            cov=cov, max_cov=max_cov,
-        )
+        return _monte_carlo_result(u, vals, method, seeds[k], calls, max_cov)
 
-    return _evaluate_stacked(g_batch, K, samples, draw, finish, batch_rows)
+    return _evaluate_stacked(g_batch, K, samples, _draws(make, seeds, shared), finish, batch_rows)
+
+
+def _monte_carlo_result(u: np.ndarray, vals: np.ndarray, method: str, seed, calls: int,
+                        max_cov: float) -> SamplingResult:
+    """The failure fraction of the samples ``u`` (values ``vals``; a non-finite value
+    counts as a failure), its Wilson interval and coefficient of variation."""
+    samples = len(vals)
+    bad = ~np.isfinite(vals)
+    failed = bad | (vals < 0.0)
+    failures = int(np.count_nonzero(failed))
+    pf = failures / samples
+    se = math.sqrt(pf * (1.0 - pf) / samples)
+    rarer = min(failures, samples - failures)
+    cov = se / (rarer / samples) if rarer else math.inf  # of the rarer of P_f and R
+    finding = (sampling_phrase("cov", cov=cov) if rarer else
+               sampling_phrase("no rarer", side="failed" if failures == 0 else "safe"))
+    status, message = _verdict(method=method, failures=failures, samples=samples, finding=finding,
+                               nonfinite=int(np.count_nonzero(bad)), informative=True, few="", cov=cov,
+                               max_cov=max_cov)
+    return _sampling_result(pf=pf, se=se, ci=wilson_interval(failures, samples), ci_method="wilson",
+                            design_point=_most_probable(u, failed), n=samples, failures=failures, calls=calls,
+                            method=method, seed=seed, status=status, message=message, cov=cov, max_cov=max_cov)
 
 
 def monte_carlo(g: Callable[[np.ndarray], np.ndarray], dim: int, samples: int, *,
@@ -325,76 +314,68 @@ def importance_sampling_batch(g_batch: GBatch, K: int, dim: int, centers, sample
     problem's centre)."""
     K, dim, samples = _check_dims(K, dim, samples, min_samples=2)
     max_cov = _check_max_cov(max_cov)
-    C = np.asarray(centers, dtype=float)
-    if C.shape == (dim,):
-        C = np.broadcast_to(C, (K, dim))
-    if C.shape != (K, dim):
-        raise ValueError(f"centers must have shape ({dim},) or ({K}, {dim}), not {C.shape}")
-    if not np.all(np.isfinite(C)):
-        raise ValueError("importance-sampling centers must be finite")
+    C = problem_points("centers", centers, K, dim)
     targets = [target] * K if isinstance(target, str) else list(target)
     if len(targets) != K or any(t not in ("failure", "safe") for t in targets):
         raise ValueError("target must be 'failure' or 'safe' (one value or one per problem)")
     batch_rows = _check_batch_size(batch_size) or min(max(K * samples, 1), DEFAULT_BATCH_ROWS)
-    seeds, shared = _seeds(seed, K)
-    cache: dict[str, np.ndarray] = {}
-
-    def draw(k: int) -> np.ndarray:
-        if shared and "z" in cache:
-            z = cache["z"]
-        else:
-            z = generator(seeds[k]).standard_normal((samples, dim))
-            if shared:
-                cache["z"] = z
-        return C[k] + z
+    seeds, shared = problem_seeds(seed, K)
+    draws = _draws(lambda s: generator(s).standard_normal((samples, dim)), seeds, shared)
 
     def finish(k: int, v: np.ndarray, vals: np.ndarray, calls: int) -> SamplingResult:
-        c = C[k]
-        bad = ~np.isfinite(vals)
-        failed = bad | (vals < 0.0)
-        failures = int(np.count_nonzero(failed))
-        counted = failed if targets[k] == "failure" else ~failed
-        log_w = 0.5 * float(c @ c) - v @ c
-        hits = int(np.count_nonzero(counted))
-        # the weights relative to the largest one, so that their spread does not underflow
-        # where the estimate itself does not (|center| of about 20 to 38: w^2 < 1e-308)
-        top = float(np.max(log_w[counted])) if hits else 0.0
-        scaled = np.where(counted, np.exp(log_w - top), 0.0)
-        mean_s, std_s = float(scaled.mean()), float(scaled.std(ddof=1))
-        with np.errstate(over="ignore", under="ignore", divide="ignore"):
-            p = float(np.exp(np.log(mean_s) + top)) if mean_s > 0 else 0.0
-            se = float(np.exp(np.log(std_s) + top)) / math.sqrt(samples) if std_s > 0 else 0.0
-        if hits and p > 0.0:
-            lo, hi = max(0.0, p - Z95 * se), min(1.0, p + Z95 * se)
-        else:  # no sample in the domain, or all their weights underflow: the estimate 0 says
-            # nothing, nor does a zero-width interval
-            lo, hi = math.nan, math.nan
-        ps = ps_ci = None
-        if targets[k] == "failure":
-            pf, ci = p, (lo, hi)
-        else:
-            pf, ci = 1.0 - p, (1.0 - hi, 1.0 - lo)
-            ps, ps_ci = p, (lo, hi)
-        cov = std_s / (mean_s * math.sqrt(samples)) if p > 0 else math.inf
-        if not hits:
-            what = (f"no sample fell in the {targets[k]} domain, so the estimate {p:g} and its interval carry no "
-                    f"information (more samples, or a centre nearer the design point); not converged")
-        elif p == 0.0:  # |center| so large that every weight underflows
-            what = (f"the weights of all {hits} samples in the {targets[k]} domain underflow to 0 (largest "
-                    f"log-weight {float(np.max(log_w[counted])):.4g}): the probability is below the smallest "
-                    f"double; not converged")
-        else:
-            what = f"{targets[k]} probability estimated with coefficient of variation {cov:.3g}"
-        return _sampling_result(
-            pf=pf, se=se, ci=ci, ci_method="normal", design_point=_most_probable(v, failed),
-            n=samples, failures=failures, calls=calls, nonfinite=int(np.count_nonzero(bad)),
-            method="is", seed=seeds[k], ps=ps, ps_ci=ps_ci, informative=hits > 0 and p > 0.0,
-            few="" if hits >= IS_MIN_HITS else (f"only {hits} sample(s) in the {targets[k]} domain (fewer than "
-                                                f"{IS_MIN_HITS}), too few to trust their variance"),
-            message=f"is: {failures} failures in {samples} samples, {what}", cov=cov, max_cov=max_cov,
-        )
+        return _importance_result(v, vals, C[k], targets[k], seeds[k], calls, max_cov)
 
-    return _evaluate_stacked(g_batch, K, samples, draw, finish, batch_rows)
+    return _evaluate_stacked(g_batch, K, samples, lambda k: C[k] + draws(k), finish, batch_rows)
+
+
+def _weighted_probability(log_w: np.ndarray, counted: np.ndarray, hits: int) -> tuple[float, float, float]:
+    """``(p, std_error, cov)`` of the mean of ``1[counted] w`` with ``w = exp(log_w)``,
+    the weights taken relative to the largest one, so that their spread does not
+    underflow where the estimate itself does not (|center| of about 20 to 38: w^2 < 1e-308)."""
+    samples = len(log_w)
+    top = float(np.max(log_w[counted])) if hits else 0.0
+    scaled = np.where(counted, np.exp(log_w - top), 0.0)
+    mean_s, std_s = float(scaled.mean()), float(scaled.std(ddof=1))
+    with np.errstate(over="ignore", under="ignore", divide="ignore"):
+        p = float(np.exp(np.log(mean_s) + top)) if mean_s > 0 else 0.0
+        se = float(np.exp(np.log(std_s) + top)) / math.sqrt(samples) if std_s > 0 else 0.0
+    cov = std_s / (mean_s * math.sqrt(samples)) if p > 0 else math.inf
+    return p, se, cov
+
+
+def _importance_result(v: np.ndarray, vals: np.ndarray, c: np.ndarray, target: str, seed, calls: int,
+                       max_cov: float) -> SamplingResult:
+    """The weighted estimate of the ``target`` domain's probability from the samples
+    ``v`` around the centre ``c`` (a non-finite value counts as a failure), its normal
+    interval and coefficient of variation."""
+    samples = len(vals)
+    bad = ~np.isfinite(vals)
+    failed = bad | (vals < 0.0)
+    failures = int(np.count_nonzero(failed))
+    counted = failed if target == "failure" else ~failed
+    log_w = 0.5 * float(c @ c) - v @ c
+    hits = int(np.count_nonzero(counted))
+    p, se, cov = _weighted_probability(log_w, counted, hits)
+    # no sample in the domain, or all their weights underflow: the estimate 0 says nothing,
+    # nor does a zero-width interval
+    lo, hi = (max(0.0, p - Z95 * se), min(1.0, p + Z95 * se)) if hits and p > 0.0 else (math.nan, math.nan)
+    if target == "failure":
+        pf, ci, ps, ps_ci = p, (lo, hi), None, None
+    else:
+        pf, ci, ps, ps_ci = 1.0 - p, (1.0 - hi, 1.0 - lo), p, (lo, hi)
+    if not hits:
+        finding = sampling_phrase("no hit", target=target, p=p)
+    elif p == 0.0:  # |center| so large that every weight underflows
+        finding = sampling_phrase("underflow", hits=hits, target=target, log_w=float(np.max(log_w[counted])))
+    else:
+        finding = sampling_phrase("is cov", target=target, cov=cov)
+    few = "" if hits >= IS_MIN_HITS else sampling_phrase("few", hits=hits, target=target, min_hits=IS_MIN_HITS)
+    status, message = _verdict(method="is", failures=failures, samples=samples, finding=finding,
+                               nonfinite=int(np.count_nonzero(bad)), informative=hits > 0 and p > 0.0, few=few,
+                               cov=cov, max_cov=max_cov)
+    return _sampling_result(pf=pf, se=se, ci=ci, ci_method="normal", design_point=_most_probable(v, failed),
+                            n=samples, failures=failures, calls=calls, method="is", seed=seed, status=status,
+                            message=message, cov=cov, max_cov=max_cov, ps=ps, ps_ci=ps_ci)
 
 
 def importance_sampling(g: Callable[[np.ndarray], np.ndarray], dim: int, center, samples: int,
