@@ -7,6 +7,11 @@
    45 separate calls (target >= 10x), with the largest difference in R between them,
    and the same split for the time spent inside the model (tip_vibration) and outside it
    (the engine): the model's cost per run in big calls bounds what batching can gain.
+4. The batched FORM engine against the generator engine it replaced (frozen in
+   tests/reliability/_form_reference.py), on the same 45 designs: its own cost per round
+   (the time outside g_batch, with the rounds' values replayed) and the whole batched
+   FORM call with the model, both side by side in interleaved repeats (median and
+   spread of the per-repeat ratios). No target: evidence for issue 18.
 
     python bench/bench_reliability.py [--repeat 3]
 
@@ -16,7 +21,10 @@ Exit status 1 if a target is missed (the lines say which).
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -25,7 +33,7 @@ from flexrbo_ros.model import manoeuvre as mv
 from flexrbo_ros.model import parallel
 from flexrbo_ros.model.dynamics import build_system, linear_response, tip_vibration
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, ManipulatorParameters
-from flexrbo_ros.reliability import ManipulatorLimitState, design_reliability
+from flexrbo_ros.reliability import ManipulatorLimitState, design_reliability, form_batch
 from flexrbo_ros.reliability.sampling import _lhs_normal
 
 DESIGN = np.array([2e-5, 0.002, 0.029])  # R about 0.14: a design point well inside the domain
@@ -63,6 +71,60 @@ def peak_search_alone(calls, params, repeat) -> float:
     t0, t1 = mv.window(params.manoeuvre)
     responses = [linear_response(build_system(d, params, u)) for d, u in calls]
     return best_of(lambda: [r.peak_abs_tip(t0, t1) for r in responses], repeat)[0]
+
+
+def reference_engine():
+    """The frozen generator engine of tests/reliability/_form_reference.py."""
+    path = Path(__file__).resolve().parents[1] / "tests" / "reliability" / "_form_reference.py"
+    spec = importlib.util.spec_from_file_location("_form_reference", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+class Replay:
+    """A limit state that returns recorded values call by call and keeps the CPU time
+    spent in it."""
+
+    def __init__(self, values):
+        self.values, self.calls, self.seconds = values, 0, 0.0
+
+    def __call__(self, u, k_index):
+        t = time.process_time()
+        v = self.values[self.calls]
+        self.calls += 1
+        self.seconds += time.process_time() - t
+        return v
+
+
+def engines_side_by_side(pop, params, repeat) -> None:
+    """Section 4: the engine's own cost per round and the batched call, new against old."""
+    engines = {"batched": form_batch, "generator": reference_engine().form_batch}
+    ls = ManipulatorLimitState(pop, params)
+    opts = ls.form_options
+    values = []
+    form_batch(lambda u, k: values.append(ls(u, k)) or values[-1], ls.K, ls.dim, **opts)
+    per_round = {name: [] for name in engines}
+    whole = {name: [] for name in engines}
+    for _ in range(repeat):
+        for name, engine in engines.items():
+            replay = Replay(values)
+            t = time.process_time()
+            engine(replay, ls.K, ls.dim, **opts)
+            per_round[name].append((time.process_time() - t - replay.seconds) / replay.calls)
+            model = ManipulatorLimitState(pop, params)
+            t = time.perf_counter()
+            engine(model, ls.K, ls.dim, **opts)
+            whole[name].append(time.perf_counter() - t)
+    for label, times, unit, what in (
+            ("engine per round: generator / batched", per_round, 1e3, "ms CPU outside g_batch, values replayed"),
+            ("FORM call: generator / batched engine", whole, 1.0, "s wall, with the model")):
+        new, old = np.array(times["batched"]), np.array(times["generator"])
+        ratios = old / new
+        print(f"{f'{len(pop)} designs, {label}':52s} {np.median(ratios):>13.2f}x   generator "
+              f"{np.median(old) * unit:.3f}, batched {np.median(new) * unit:.3f} {what} (medians of {repeat} "
+              f"interleaved repeats, {len(values)} rounds; ratio per repeat {ratios.min():.2f} to {ratios.max():.2f})")
 
 
 def main() -> int:
@@ -159,6 +221,9 @@ def main() -> int:
         need = (f"needs the batched engine free AND the peak search {1 / lam:.1f}x cheaper per row "
                 f"({per_row_b / runs_b * 1e6:.0f} -> {lam * per_row_b / runs_b * 1e6:.1f} us/run)")
     print(f"{'  so 10x':52s} {'':>14s}   {need}")
+
+    # 4. the batched engine against the generator engine it replaced
+    engines_side_by_side(pop, params, max(args.repeat, 15))
     return 0 if ok else 1
 
 
