@@ -102,7 +102,7 @@ def _ceil_log_inv_b(r: np.ndarray) -> np.ndarray:
     MAX_LINE_SEARCH (also for a non-finite ``r``). numpy's log differs from the C
     library's in the last bit for about 1 value in 2,000, which would matter only where
     the quotient is next to an integer; there (within 2,000 ulps of the powers of 2 up to
-    2**16) the two agree."""
+    2**19, tested) the two agree."""
     return np.ceil(np.fmin(np.log(r) / _LOG_INV_B, MAX_LINE_SEARCH)).astype(int)
 
 
