@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from flexrbo_ros.seeding import check_seed
 
-__all__ = ["count", "limit_state_values", "problem_points", "problem_seeds"]
+__all__ = ["GBatch", "count", "limit_state_values", "problem_points", "problem_seeds"]
+
+#: K limit states in one function: ``g_batch(u, k_index) -> (N,)`` for ``u`` of shape
+#: ``(N, dim)`` and the problem index ``k_index`` ``(N,)`` of each row
+GBatch = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 #: seeds that stand for one stream of draws (anything else is a sequence of per-problem seeds)
 _ONE_SEED = (int, np.integer, np.random.SeedSequence, np.random.Generator, np.random.BitGenerator)

@@ -54,8 +54,8 @@ from typing import Any
 import numpy as np
 from scipy.special import ndtr  # Phi; what scipy.stats.norm.cdf/sf call, without their ~0.1 ms overhead
 
-from flexrbo_ros.reliability.checks import count, problem_points, problem_seeds
-from flexrbo_ros.reliability.form_engine import GBatch, Problems, run_rounds
+from flexrbo_ros.reliability.checks import GBatch, count, problem_points, problem_seeds
+from flexrbo_ros.reliability.form_engine import Problems, run_rounds
 from flexrbo_ros.reliability.form_lanes import Lanes, row_norms
 from flexrbo_ros.reliability.hlrf import (PROJECTION_BELOW, PROJECTION_MAX, SPECULATE_BELOW,  # noqa: F401 (docs)
                                           SPECULATIVE_TRIALS)

@@ -21,11 +21,11 @@ solved alone or in a batch.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from flexrbo_ros.reliability.checks import limit_state_values
+from flexrbo_ros.reliability.checks import GBatch, limit_state_values
 from flexrbo_ros.reliability.form_lanes import (DONE, GRADIENT, LS_PROJECTION, PROJECTION, TRIAL, Lanes,
                                                 stencil_points)
 from flexrbo_ros.reliability.hlrf import (MAX_LINE_SEARCH, continue_line_search, end_line_search, gradient_step,
@@ -35,8 +35,6 @@ from flexrbo_ros.reliability.status import FormStatus
 
 if TYPE_CHECKING:
     from flexrbo_ros.reliability.form import FormOptions
-
-GBatch = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 __all__ = ["Problems", "run_rounds"]
 

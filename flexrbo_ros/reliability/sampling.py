@@ -26,7 +26,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.stats import norm
 
-from flexrbo_ros.reliability.checks import count, limit_state_values, problem_points, problem_seeds
+from flexrbo_ros.reliability.checks import GBatch, count, limit_state_values, problem_points, problem_seeds
 from flexrbo_ros.reliability.result import SamplingResult
 from flexrbo_ros.reliability.status import SamplingStatus, sampling_message, sampling_phrase
 from flexrbo_ros.seeding import generator
@@ -50,8 +50,6 @@ DEFAULT_MAX_COV = 0.1
 #: trusted (with 2 or 3 hits, equal weights gave a CoV of 7e-6 and an interval that
 #: missed the truth: over 300 seeds, 94 % of such "converged" estimates missed)
 IS_MIN_HITS = 30
-
-GBatch = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def wilson_interval(failures: int, n: int, z: float = Z95) -> tuple[float, float]:
