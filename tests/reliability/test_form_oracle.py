@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER
-from flexrbo_ros.paper_tables import TABLE2_DESIGNS
+from flexrbo_ros.report.paper_values import TABLE2_DESIGNS
 from flexrbo_ros.reliability import ManipulatorLimitState, form, form_batch
 
 from . import _form_reference as ref
