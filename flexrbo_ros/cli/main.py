@@ -21,7 +21,7 @@ import sys
 
 from flexrbo_ros import __version__
 from flexrbo_ros.allocator import keep_freed_memory
-from flexrbo_ros.signals import install_stop_signals
+from flexrbo_ros.middleware import install_stop_signals
 
 #: subcommand -> (module, one-line help). Order is the order of ``--help``.
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     if command in ROS_CLIENTS:
-        install_stop_signals()  # Ctrl-C stops a wait for an answer (see flexrbo_ros.signals)
+        install_stop_signals()  # Ctrl-C stops a wait for an answer (see flexrbo_ros.middleware)
     try:
         return int(args._module.run(args) or 0)
     except KeyboardInterrupt:

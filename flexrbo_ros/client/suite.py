@@ -22,6 +22,7 @@ import os
 import time
 from typing import Any, Callable, Mapping, Sequence
 
+from flexrbo_ros.options import has_control_characters
 from flexrbo_ros.service.answers import design_fields, objectives_record, reliability_record
 from flexrbo_ros.service.messages import fill, to_dict
 from flexrbo_ros.service.declarations import (EVALUATE_DESIGNS, EVALUATE_DESIGNS_TYPE, EVALUATE_RELIABILITY,
@@ -59,6 +60,16 @@ def check_namespace(namespace: str) -> str:
     return ns
 
 
+def checked(fields: Mapping[str, Any]) -> dict[str, Any]:
+    """``fields`` unchanged, or one ValueError for a string holding a control character:
+    the middleware would cut it at a NUL and send the rest, which no server can tell."""
+    for name, value in fields.items():
+        values = value if isinstance(value, (list, tuple)) else [value]
+        if any(isinstance(v, str) and has_control_characters(v) for v in values):
+            raise ValueError(f"{name} holds a control character: {value!r}")
+    return dict(fields)
+
+
 class NoAnswer(TimeoutError):
     """No answer: no server, a timeout, or the server left the graph before answering."""
 
@@ -81,12 +92,20 @@ class SuiteClient:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
 
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        from flexrbo_ros.middleware import middleware_refusal
+
         local_discovery_default()
         self.namespace = check_namespace(namespace)
         self.context = Context()
         kwargs = {} if domain_id is None else {"domain_id": int(domain_id)}
-        rclpy.init(context=self.context, **kwargs)
-        self.node = Node(name, namespace=self.namespace, context=self.context)
+        try:
+            rclpy.init(context=self.context, **kwargs)
+            self.node = Node(name, namespace=self.namespace, context=self.context)
+        except _rclpy.RCLError as exc:  # e.g. security settings the middleware cannot honour
+            self.context.try_shutdown()
+            raise ValueError(middleware_refusal(exc)) from None
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
@@ -187,7 +206,7 @@ class SuiteClient:
         from flexrbo_interfaces.srv import EvaluateReliability
 
         path = self.find_server(server, timeout)
-        req = fill(EvaluateReliability.Request(), {"design": design_fields(design), **fields})
+        req = fill(EvaluateReliability.Request(), {"design": design_fields(design), **checked(fields)})
         res = self.call(EvaluateReliability, f"{path}/{EVALUATE_RELIABILITY}", req, timeout)
         if not res.success:
             raise Refused(res.message)
@@ -201,7 +220,7 @@ class SuiteClient:
         from flexrbo_interfaces.srv import EvaluateDesigns
 
         path = self.find_server(server, timeout)
-        req = fill(EvaluateDesigns.Request(), fields)
+        req = fill(EvaluateDesigns.Request(), checked(fields))
         req.designs = [fill(Design(), design_fields(x)) for x in designs]
         res = self.call(EvaluateDesigns, f"{path}/{EVALUATE_DESIGNS}", req, timeout)
         if not res.success:
@@ -229,7 +248,7 @@ class SuiteClient:
         client = ActionClient(self.node, Optimise, name)
         if not self.spin_until(client.server_is_ready, timeout if timeout > 0 else 60.0):
             raise NoAnswer(f"action server {name} not available (is 'flexrbo up' running in this ROS domain?)")
-        handle = self._send(client, fill(Optimise.Goal(), dict(goal)), on_feedback, cancel_after_generation)
+        handle = self._send(client, fill(Optimise.Goal(), checked(goal)), on_feedback, cancel_after_generation)
         if on_accepted is not None:
             on_accepted(handle)
         rf = handle.get_result_async()

@@ -59,6 +59,8 @@ from .rosutil import declare_options, fill, model_parameters, spin_node
 SERVICE_QUEUE = 1000
 #: sampling requests of at least this many model runs are logged when they start
 LONG_REQUEST = 100_000
+#: linear sampling requests of at least this many runs update the cost per run
+OBSERVED_RUNS = 20_000
 #: the parameters that make up the request defaults and limits
 _DEFAULTS_FIELDS = tuple(f for f in RELIABILITY_NODE.names if f in ServiceDefaults.__dataclass_fields__)
 
@@ -127,6 +129,13 @@ class ReliabilityNode(Node):
         if runs >= LONG_REQUEST:
             self.get_logger().info(f"{what}: started {len(q.designs)} design(s) x {q.samples} {q.method} samples")
 
+    def _observed(self, q: queries.ReliabilityQuery, elapsed_s: float) -> None:
+        """Follow the model's cost per run with what large linear sampling requests take
+        here (the start-up measure may have met a busier or a quieter machine)."""
+        runs = len(q.designs) * (q.samples or 0)
+        if runs >= OBSERVED_RUNS and q.fidelity == "linear":
+            self.seconds_per_run = 0.5 * (self.seconds_per_run + elapsed_s / runs)
+
     def _refused(self, what: str, message: str) -> None:
         with self._lock:
             self.refused += 1
@@ -145,7 +154,8 @@ class ReliabilityNode(Node):
             return fill(response, answers.refusal_reliability_fields(str(exc), request.method))
         self._log_if_long("evaluate_reliability", query)
         try:
-            fields, _ = await self._compute(evaluate_reliability, query, self.params)
+            fields, elapsed_s = await self._compute(evaluate_reliability, query, self.params)
+            self._observed(query, elapsed_s)
         except Exception as exc:  # the library refused (ValueError) or failed: answer, keep serving
             self._refused("evaluate_reliability", f"{type(exc).__name__}: {exc}")
             return fill(response, answers.refusal_reliability_fields(f"evaluation failed: {exc}", query.method))
@@ -170,6 +180,7 @@ class ReliabilityNode(Node):
             self._log_if_long("evaluate_designs", query.reliability)
         try:
             records, elapsed_s = await self._compute(evaluate_designs, query, self.params)
+            self._observed(query.reliability, elapsed_s)
         except Exception as exc:
             self._refused("evaluate_designs", f"{type(exc).__name__}: {exc}")
             response.success = False

@@ -1,4 +1,4 @@
-"""Small rclpy helpers shared by the nodes and the ``flexrbo up/call/echo/demo`` commands.
+"""Small rclpy helpers of the nodes: parameters from their declarations, and a node's ``main``.
 
 - :func:`declare` / :func:`declare_options` -- parameters with their descriptors, from their
   declarations (:mod:`flexrbo_ros.options`);
@@ -29,7 +29,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from flexrbo_ros.allocator import keep_freed_memory
-from flexrbo_ros.signals import install_stop_signals
+from flexrbo_ros.middleware import install_stop_signals, middleware_refusal
 from flexrbo_ros.model.parameters import ManipulatorParameters, parameters_from
 from flexrbo_ros.options import Option
 from flexrbo_ros.service.messages import fill, to_dict  # noqa: F401 - the nodes' message helpers
@@ -147,26 +147,6 @@ def warn_if_name_taken(node: Node, every_s: float = 5.0) -> None:
 
 
 #: the environment of ROS 2 security (SROS2) that rcl reads at init and node creation
-SECURITY_VARIABLES = ("ROS_SECURITY_ENABLE", "ROS_SECURITY_STRATEGY", "ROS_SECURITY_KEYSTORE",
-                      "ROS_SECURITY_ENCLAVE_OVERRIDE")
-
-
-def middleware_refusal(exc: Exception) -> str:
-    """One line for an rcl error at init or node creation (rcl appends source locations
-    and may span lines), naming the security settings of the environment, if any: they
-    are the usual cause (the PyPI wheels' Fast DDS has no DDS Security, docs/security.md)."""
-    import re
-
-    text = "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
-    text = re.sub(r",? at /\S+:\d+", "", text).strip()
-    given = [f"{k}={os.environ[k]}" for k in SECURITY_VARIABLES if os.environ.get(k)]
-    if given:
-        unset = ("; ROS_SECURITY_KEYSTORE is not set" if os.environ.get("ROS_SECURITY_ENABLE", "").lower() == "true"
-                 and not os.environ.get("ROS_SECURITY_KEYSTORE") else "")
-        text += f" (security settings: {', '.join(given)}{unset}; see docs/security.md of flexrbo_ros)"
-    return f"the ROS middleware refused to start: {text}"
-
-
 def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence[str] | None = None,
               after: Callable[[Node, Any], int] | None = None) -> int:
     """``main`` of a node: init with the ROS arguments, spin, stop cleanly.

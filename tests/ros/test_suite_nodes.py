@@ -28,8 +28,11 @@ def suite_processes(domain: str) -> list[int]:
     return out
 
 
-def test_up_starts_the_suite_and_sigint_stops_it(ros_env, nodes):
-    up = nodes.run(cli_argv("up", "--workers", "2"), env=ros_env, name="up")
+def test_up_starts_the_suite_and_sigint_stops_it(ros_env, nodes, tmp_path):
+    # the workers take requests of minutes here (below: what stops while one runs)
+    config = tmp_path / "long.yaml"
+    config.write_text("/flexrbo/reliability:\n  ros__parameters:\n    max_request_seconds: 3600.0\n")
+    up = nodes.run(cli_argv("up", "--workers", "2", "--config", str(config)), env=ros_env, name="up")
     up.wait_for_line(r"flexrbo up: simulator, reliability_1, reliability_2, optimiser serving", timeout=90)
     assert len(suite_processes(ros_env["ROS_DOMAIN_ID"])) == 4
     echo = nodes.run(cli_argv("echo", "joint_states", "--count", "1", "--json"), env=ros_env, name="echo")
