@@ -207,6 +207,9 @@ class _FeedbackBar:
     def __call__(self, fb) -> None:
         from types import SimpleNamespace
 
+        if fb.status:  # what the optimiser waits for: a line of its own
+            self.bar.note(fb.status)
+            return
         self.bar(SimpleNamespace(generation=fb.generation, generations=self.generations, evaluations=fb.evaluations,
                                  n_nondominated=fb.non_dominated, hypervolume=fb.hypervolume, elapsed_s=fb.elapsed_s,
                                  best=()))

@@ -100,6 +100,11 @@ class ProgressBar:
         self._bar.set_postfix_str(self._text(rec), refresh=False)
         self._bar.update(rec.generation - self._bar.n)
 
+    def note(self, text: str) -> None:
+        """A line of its own, on a new line when the bar is drawn."""
+        self.stream.write(("\n" if self._bar is not None else "") + f"{self.label}: {text}\n")
+        self.stream.flush()
+
     @property
     def drawing(self) -> bool:
         """A bar is on the terminal's current line (a note must start on a new one)."""
