@@ -1,8 +1,8 @@
 """Options declared once: the name, type, default, range, unit and help of every option.
 
 An :class:`Option` is the single declaration of one setting of the suite: a field of a
-library settings object (:class:`~flexrbo_ros.optimisation.driver.OptimiserSettings`,
-:class:`~flexrbo_ros.optimisation.evaluation.EvaluationSettings`), a field of a ROS request
+library settings object (:class:`~flexrbo_ros.optimisation.settings.OptimiserSettings`,
+:class:`~flexrbo_ros.optimisation.settings.EvaluationSettings`), a field of a ROS request
 or goal, a node parameter or a command-line flag. Every front end renders it from here:
 the argparse flags (:mod:`flexrbo_ros.cli.options`), the ROS parameter descriptors
 (:mod:`flexrbo_ros.nodes.rosutil`), ``config/flexrbo.yaml`` (:func:`yaml_lines`) and the
@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, Iterable, Iterator, Mapping
+from typing import Any, Iterable, Mapping
 
 __all__ = ["Option", "OptionSet", "OptionError", "option", "as_field", "options_of", "check_fields", "SEED_MAX"]
 
@@ -32,7 +32,8 @@ class OptionError(ValueError):
     """A value an option refuses; the message is one line naming the option."""
 
 
-def _show(value: Any) -> str:
+def shown(value: Any) -> str:
+    """``repr(value)``, cut to a few dozen characters: how an error message echoes a value."""
     s = repr(value)
     return s if len(s) <= _ECHO else s[: _ECHO - 3] + "..."
 
@@ -99,7 +100,7 @@ class Option:
         kind = self.type
         if kind is bool:
             if not isinstance(value, bool) and type(value).__name__ != "bool_":
-                raise OptionError(f"{self.name} must be true or false, got {_show(value)}")
+                raise OptionError(f"{self.name} must be true or false, got {shown(value)}")
             return bool(value)
         if kind is int:
             return self._check_number(value, integer=True)
@@ -109,26 +110,26 @@ class Option:
             return self._check_text(value)
         if kind is list:
             if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
-                raise OptionError(f"{self.name} must be a list of strings, got {_show(value)}")
+                raise OptionError(f"{self.name} must be a list of strings, got {shown(value)}")
             return [self._check_text(v) for v in value]
         raise TypeError(f"option {self.name}: unsupported type {kind!r}")
 
     def _check_number(self, value: Any, *, integer: bool) -> float | int:
         if integer:
             if not _is_int(value):
-                raise OptionError(f"{self.name} must be an integer{self._range_words()}, got {_show(value)}")
+                raise OptionError(f"{self.name} must be an integer{self._range_words()}, got {shown(value)}")
             v: float | int = int(value)
         else:
             if isinstance(value, bool) or not (isinstance(value, (int, float)) or _is_int(value)
                                                or type(value).__name__.startswith("float")):
-                raise OptionError(f"{self.name} must be a number{self._range_words()}, got {_show(value)}")
+                raise OptionError(f"{self.name} must be a number{self._range_words()}, got {shown(value)}")
             v = float(value)
             if not math.isfinite(v):
-                raise OptionError(f"{self.name} must be finite, got {_show(value)}")
+                raise OptionError(f"{self.name} must be finite, got {shown(value)}")
         if (self.lo is not None and v < self.lo) or (self.hi is not None and v > self.hi):
             if self.unset is None or v != self.unset:
                 kind = "an integer" if integer else "a number"
-                raise OptionError(f"{self.name} must be {kind}{self._range_words()}, got {_show(value)}")
+                raise OptionError(f"{self.name} must be {kind}{self._range_words()}, got {shown(value)}")
         return v
 
     def _range_words(self) -> str:
@@ -138,15 +139,15 @@ class Option:
 
     def _check_text(self, value: Any, choices: bool = True) -> str:
         if not isinstance(value, str):
-            raise OptionError(f"{self.name} must be a string, got {_show(value)}")
+            raise OptionError(f"{self.name} must be a string, got {shown(value)}")
         if has_control_characters(value):
-            raise OptionError(f"{self.name} holds a control character: {_show(value)}")
+            raise OptionError(f"{self.name} holds a control character: {shown(value)}")
         if choices and self.choices:
             v = value.strip().lower()
             if v == "" and self.unset == "":
                 return ""
             if v not in self.choices:
-                raise OptionError(f"unknown {self.name} {_show(value)}; expected one of {', '.join(self.choices)}")
+                raise OptionError(f"unknown {self.name} {shown(value)}; expected one of {', '.join(self.choices)}")
             return v
         return value
 
@@ -196,9 +197,6 @@ class OptionSet(tuple):
 
     def defaults(self) -> dict[str, Any]:
         return {o.name: o.default for o in self}
-
-    def __iter__(self) -> Iterator[Option]:
-        return super().__iter__()
 
 
 # ----------------------------------------------------------------------------- dataclasses

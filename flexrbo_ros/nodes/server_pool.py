@@ -72,15 +72,18 @@ class Liveness:
         return back
 
     def probe(self, servers, now: float) -> None:
-        """Ask each of ``servers`` not asked in the last PROBE_PERIOD (nor with a probe in
-        flight for less than DEAD_AFTER)."""
+        """Ask each of ``servers`` not asked in the last PROBE_PERIOD (a live one: nor with a
+        probe in flight for less than DEAD_AFTER)."""
         from rcl_interfaces.srv import GetParameters
 
         for server in servers:
             sent = self._probes.get(server)
-            if sent is not None and (now - sent[0] < PROBE_PERIOD or (not sent[1].done() and now - sent[0] < DEAD_AFTER)):
-                continue
             client = self._client(server)
+            if server in self.dead:  # asked again every period, once matched: a restart answers at once
+                if not client.service_is_ready() or (sent is not None and now - sent[0] < PROBE_PERIOD):
+                    continue
+            elif sent is not None and (now - sent[0] < PROBE_PERIOD or (not sent[1].done() and now - sent[0] < DEAD_AFTER)):
+                continue
             if sent is not None and not sent[1].done():
                 client.remove_pending_request(sent[1])  # unanswered: no leak of pending futures
             fut = client.call_async(GetParameters.Request(names=[]))

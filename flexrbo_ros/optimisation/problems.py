@@ -46,6 +46,7 @@ from pymoo.core.problem import Problem
 from flexrbo_ros.model.objectives import operational_constraints
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, Limits
 from flexrbo_ros.model.quantities import QUANTITY_UNITS
+from flexrbo_ros.options import shown
 
 #: quantity -> (sense, unit, name in words for plots, with the paper's symbol); units as
 #: :data:`~flexrbo_ros.model.quantities.QUANTITY_UNITS`, R_f is [-]
@@ -185,8 +186,7 @@ def problem_spec(name: str, min_reliability: float | None = None) -> ProblemSpec
     if spec is None and key.lower() in by_letter:
         spec = by_letter[key.lower()]
     if spec is None:
-        shown = repr(name) if len(repr(name)) <= 40 else repr(name)[:37] + "..."
-        raise ProblemError(f"unknown problem {shown}; expected one of {', '.join(TABLE3)}")
+        raise ProblemError(f"unknown problem {shown(name)}; expected one of {', '.join(TABLE3)}")
     return spec if min_reliability is None else spec.with_min_reliability(min_reliability)
 
 
