@@ -6,18 +6,22 @@ participation. On every torque segment (constant + linear + sine, see
 :mod:`.manoeuvre`) the modal solution is closed-form: particular + homogeneous part,
 the latter fitted to the state carried over from the previous segment. The response can
 therefore be evaluated, with its first two time derivatives, at any time and to machine
-precision; the peak of ``|u_tip|`` is located on a coarse grid and refined by Newton's
-method on ``u_tip' = 0`` (D8: "compute the peak precisely").
+precision; the peak of ``|u_tip|`` is located on a coarse grid, scanned finely around
+the highest candidates and evaluated exactly there (D8: "compute the peak precisely";
+:meth:`LinearResponse.peak_abs_tip`, docs/model.md).
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .manoeuvre import Segment
 from .modal import Modes
+from .parameters import ParameterError
 
 
 @dataclass
@@ -40,10 +44,15 @@ class _SegmentCoefficients:
     tip_cd: tuple[np.ndarray, ...] | None = None  # (c0, d0, c1, d1, c2, d2), (S, m) each
 
 
-GRID_LADDER = 1.125  #: ratio between the coarse-grid sizes samples are rounded up to
 #: most coarse-grid points per sample (8 per period of a 400 kHz mode over 1.5 s); beyond
 #: it the peak search refuses (a clear error instead of an allocation of many GiB)
 MAX_GRID_POINTS = 5_000_000
+#: coarse-grid points per block; each block of a sample is one matrix product of this fixed
+#: shape (BLAS rounding depends on the shape, so a fixed one keeps every sample's result
+#: independent of the other samples of the call)
+COARSE_BLOCK = 128
+ROW_BLOCK = 128  #: samples searched together (their grids stay in cache; fastest measured)
+GRID_ELEMENTS = 2_000_000  #: most coarse-grid values searched together (extreme frequencies)
 
 
 class LinearResponse:
@@ -245,142 +254,322 @@ class LinearResponse:
             out["udd"] = np.vecdot(cd[..., 4, :], cs) + np.vecdot(cd[..., 5, :], sn) + (-(W**2) * ze).imag
         return out
 
-    def _tip_grid(self, grid: np.ndarray, rows: np.ndarray, n_modes: int) -> np.ndarray:
-        """Approximate tip u on a shared sorted grid (R, nt) for the samples ``rows`` (R,),
-        summing the first ``n_modes`` elastic modes in float32 (a coarse search only;
-        :meth:`_tip_at` is exact)."""
-        out = np.empty((len(rows), grid.size), dtype=np.float32)
-        bounds = np.searchsorted(grid, np.append(self.starts, np.inf), side="left")
-        modes = slice(0, min(n_modes, self.omega.shape[1]))
-        g = rows[:, None]
-        for k, c in enumerate(self._coef):
-            j0, j1 = bounds[k], bounds[k + 1]
-            if j1 <= j0:
-                continue
-            s = grid[j0:j1] - c.seg.t0
-            u = self._tip_a[k, g] + self._tip_b[k, g] * s
-            if c.seg.amp:
-                z = self._tip_z[k, g]
-                u += z.real * np.sin(c.seg.freq * s) + z.imag * np.cos(c.seg.freq * s)
-            s32 = s.astype(np.float32)
-            arg = self.omega_d[rows, modes, None].astype(np.float32) * s32  # (R, modes, nt)
-            cd = self._tip_cd[k, rows, :2, modes].astype(np.float32)  # (R, 2, modes)
-            term = cd[:, 0, :, None] * np.cos(arg) + cd[:, 1, :, None] * np.sin(arg)
-            if self._damped:
-                term *= np.exp(-(self.sigma[rows, modes, None] * s)).astype(np.float32)
-            out[:, j0:j1] = u + term.sum(axis=1)
-        return out
 
-    # -- the vibration measure ------------------------------------------------------
+    # -- the vibration measure (D8): the peak search ---------------------------------
     def peak_abs_tip(
         self,
         t_start: float,
         t_end: float,
         *,
         points_per_period: float = 8.0,
-        search_modes: int = 2,
-        candidates: int = 3,
-        local_points: int = 12,
-        newton_iterations: int = 4,
-        grid_elements: int = 250_000,
+        search_modes: int = 1,
+        candidates: int = 4,
+        local_points: int = 128,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """``delta = max |u_tip(t)|`` over ``[t_start, t_end]`` (D8) and its time [s], (S,) each.
+        """``delta = max |u_tip(t)|`` over ``[t_start, t_end]`` [s] (D8) and its time [s], (S,) each.
 
-        1. A grid of at least ``points_per_period`` points per period of the sample's
-           first mode (the same for every sample whatever else is in the call), summing the first ``search_modes`` elastic modes, brackets the ``candidates``
-           highest local maxima of each sample.
-        2. Each bracket (two grid cells) is scanned with ``local_points`` exact evaluations
-           (all modes), and the best point is polished by Newton steps on ``u' = 0``,
-           kept inside its sub-cell. The window ends are candidates too.
-        The response is exact; the maximum found is not always to round-off: the highest
-        FE modes ripple the crest (about 1e-5 relative), the polish may end on a crest
-        next to the highest one, and four Newton steps can leave a step of up to 3e-5 s (a
-        value error up to about 5e-9 m, |u"| dt^2 / 2). The tests bound the result against a brute-force
-        scan of the exact response (docs/model.md gives the measured agreement). Samples are processed in blocks of about
-        ``grid_elements`` grid values (cache-sized: larger blocks are slower, not faster).
+        1. Coarse grid: each sample's own step, ``points_per_period`` points per period
+           of its first mode (so a sample's result never depends on the other samples),
+           restarted at every torque segment, the window end one more point; the
+           torque's own terms and the first ``search_modes`` elastic modes, in float32.
+           Every block of ``COARSE_BLOCK`` points is one matrix product of fixed shape.
+        2. The ``candidates`` highest local maxima of the coarse ``|u|`` (distinct peaks:
+           the accelerating and braking peaks of a slew are both considered).
+        3. Each is scanned with ``local_points`` points over two grid cells inside its
+           segment, all modes (float32; one matrix product per sample).
+        4. The parabola through the best scan point and its neighbours gives the time;
+           there ``|u_tip|`` is evaluated exactly (float64, all modes); ``delta`` is the
+           largest of the candidates' values.
+        ``delta`` is thus an exact value of the response, never above the true maximum.
+        Against a dense reference it is within 9e-8 (relative) at worst and 4e-9 on
+        average over 400 random samples of the default manoeuvre (docs/model.md), so
+        finite differences of ``delta`` see the physics, not the grid. Windows whose
+        maximum is set by the beating of several modes (the residual window, a
+        bang-bang slew) need more modes and points on the coarse grid (docs/model.md).
         """
-        S = self.omega.shape[0]
-        k = candidates
-        # each sample's grid depends on its own first frequency only (never on the other
-        # samples of the call), rounded up a geometric ladder so that samples of similar
-        # frequency share one grid and are evaluated together
-        need = (t_end - t_start) * self.omega_d[:, 0] / (2 * np.pi) * points_per_period + 1
-        step = np.ceil(np.log(np.maximum(need, 16.0) / 16.0) / np.log(GRID_LADDER))
-        n_rows = np.ceil(16.0 * GRID_LADDER**step).astype(int) + 1
-        if n_rows.max() > MAX_GRID_POINTS:
-            k = int(np.argmax(n_rows))
-            raise ValueError(
-                f"the first natural frequency {self.omega_d[k, 0] / (2 * np.pi):.4g} Hz needs {int(n_rows[k])} grid "
-                f"points over the {t_end - t_start:g} s window (at most {MAX_GRID_POINTS}): the design and model "
-                f"parameters are not those of a flexible manipulator this model describes")
-        # 1. per grid size: the coarse search -> k candidate times and the cell width
-        cand = np.empty((S, k))
-        cell = (t_end - t_start) / (n_rows - 1.0)
-        for n in np.unique(n_rows):
-            members = np.nonzero(n_rows == n)[0]
-            self._candidates_on_grid(members, int(n), t_start, t_end, search_modes, k, grid_elements, cand)
-        # 2. all samples at once, in cache-sized blocks: exact scan of each bracket, Newton
-        best = np.empty(S)
-        best_t = np.empty(S)
-        block = max(1, int(grid_elements // (8 * k * local_points)))
-        for lo in range(0, S, block):
-            rows = np.arange(lo, min(S, lo + block))
-            best[rows], best_t[rows] = self._refine(rows, cand[rows], cell[rows], t_start, t_end, local_points,
-                                                    newton_iterations)
+        _check_search_options(points_per_period, search_modes, candidates, local_points)
+        if not t_end > t_start:
+            raise ValueError(f"the peak search needs t_end > t_start, got [{t_start:g}, {t_end:g}] s")
+        window = _window_segments(tuple(self.starts.tolist()), float(t_start), float(t_end))
+        terms = self._peak_terms(window, min(search_modes, self.omega.shape[1]), candidates, local_points)
+        h, n = self._coarse_step(t_start, t_end, points_per_period)
+        S = len(h)
+        step = int(max(1, min(ROW_BLOCK, GRID_ELEMENTS // n)))
+        if S <= step:
+            return self._peak_rows(slice(None), h, terms)
+        best, best_t = np.empty(S), np.empty(S)
+        for lo in range(0, S, step):
+            sl = slice(lo, min(S, lo + step))
+            best[sl], best_t[sl] = self._peak_rows(sl, h[sl], terms._replace(w=terms.w[sl], C=terms.C[:, sl]))
         return best, best_t
 
-    def _candidates_on_grid(self, members, n, t_start, t_end, search_modes, k, grid_elements, cand) -> None:
-        """The times of the ``k`` highest local maxima of |u_tip| on the coarse grid of
-        ``n`` points (rows ``members``), written to ``cand[members]``."""
-        grid = np.linspace(t_start, t_end, n)
-        chunk = max(1, int(grid_elements // n))
-        kk = min(k, n - 2)
-        for lo in range(0, len(members), chunk):
-            rows = members[lo : lo + chunk]
-            R = len(rows)
-            a = np.abs(self._tip_grid(grid, rows, search_modes))
-            # the k highest local maxima of the coarse grid (distinct peaks, not k points
-            # of one broad peak), ranked by the vertex of the parabola through each one
-            # and its neighbours (nearly equal peaks are common: accelerating and braking
-            # phases of a symmetric slew); the window ends count as local maxima
-            is_peak = np.ones_like(a, dtype=bool)
-            is_peak[:, 1:] &= a[:, 1:] >= a[:, :-1]
-            is_peak[:, :-1] &= a[:, :-1] >= a[:, 1:]
-            vertex = a.copy()
-            left, mid, right = a[:, :-2], a[:, 1:-1], a[:, 2:]
-            curv = 2 * mid - left - right
-            with np.errstate(divide="ignore", invalid="ignore"):
-                bump = np.where(curv > 0, (right - left) ** 2 / (8 * curv), 0.0)
-            vertex[:, 1:-1] += np.minimum(bump, np.abs(right - left))
-            vertex = np.where(is_peak, vertex, -1.0)
-            idx = np.empty((R, k), dtype=np.intp)
-            ar = np.arange(R)
-            for c in range(kk):  # k argmax passes: much faster than argpartition here
-                idx[:, c] = np.argmax(vertex, axis=1)
-                vertex[ar, idx[:, c]] = -2.0
-            idx[:, kk:] = idx[:, :1]  # (tiny grids only) repeat the best
-            cand[rows] = grid[idx]
+    def _peak_terms(self, window: _Window, search_modes: int, candidates: int, local_points: int) -> _Terms:
+        """The tip deflection on each torque segment as one sum of complex exponentials,
+        ``u(s) = a + b s + Re sum_K gamma_K exp((i w_K - sigma_K) s)`` in local time ``s``.
+        ``Im(z e^{iWs}) = Re(-i z e^{iWs})`` and ``e^{-sigma s}(c cos + d sin) =
+        Re((c - i d) e^{(i w - sigma) s})``; see :class:`_Terms`."""
+        freqs, slot = _frequency_slots(tuple(self._seg_freq.tolist()))
+        nF = len(freqs)
+        G, S, _, m = self._tip_cd.shape
+        o = 2 if self._tip_a.any() or self._tip_b.any() else 0
+        w = np.empty((S, nF + m))
+        w[:, :nF] = freqs
+        w[:, nF:] = self.omega_d
+        C = np.empty((G, S, o + nF + m), complex)
+        if o:
+            C[..., 0] = self._tip_a
+            C[..., 1] = self._tip_b
+        C[..., o:o + nF] = 0.0
+        for g, f in enumerate(slot):
+            if f >= 0:
+                np.multiply(self._tip_z[g], -1j, out=C[g, :, o + f])
+        np.multiply(self._tip_cd[:, :, 1, :], -1j, out=C[..., o + nF:])
+        C[..., o + nF:] += self._tip_cd[:, :, 0, :]
+        return _Terms(w, C, nF, o, window, search_modes, candidates, local_points)
 
-    def _refine(self, rows, cand, cell, t_start, t_end, local_points, newton_iterations):
-        """Exact maximum of |u_tip| near the candidate times ``cand`` (R, k) of ``rows``
-        (cell widths ``cell`` (R,)): a scan of ``local_points`` exact values over two cells
-        around each, then Newton steps on ``u' = 0`` from the best point, kept inside its
-        sub-cell; the window ends are candidates too. Returns (R,) values and times."""
-        R = len(rows)
-        ar = np.arange(R)
-        unit = np.linspace(-1.0, 1.0, local_points)
-        t = np.clip(cand[:, :, None] + cell[:, None, None] * unit, t_start, t_end).reshape(R, -1)
-        val = np.abs(self._tip_at(t, rows, derivatives=False)["u"])
-        j = np.argmax(val, axis=1)
-        t_scan = t[ar, j][:, None]
-        hs = (cell * (unit[1] - unit[0]))[:, None]
-        t_lo, t_hi = np.maximum(t_scan - hs, t_start), np.minimum(t_scan + hs, t_end)
-        tb = t_scan
-        for _ in range(newton_iterations):
-            r = self._tip_at(tb, rows)
-            udd = np.where(r["udd"] != 0, r["udd"], 1.0)
-            tb = np.clip(tb - r["ud"] / udd, t_lo, t_hi)
-        t_all = np.concatenate([tb, t_scan, np.broadcast_to(np.array([t_start, t_end]), (R, 2))], axis=1)
-        val = np.abs(self._tip_at(t_all, rows, derivatives=False)["u"])
-        j = np.argmax(val, axis=1)
-        return val[ar, j], t_all[ar, j]
+    def _damping(self, rows: slice, s: np.ndarray, modes: slice, axis_k: int) -> np.ndarray:
+        """``exp(-sigma s)`` of the elastic ``modes`` for local times ``s`` (R, n) [s]; the
+        mode axis goes last (``axis_k=-1``) or second (``axis_k=1``)."""
+        sig = self.sigma[rows, modes]
+        return np.exp(-(sig[:, None, :] * s[..., None] if axis_k == -1 else sig[:, :, None] * s[:, None, :]))
+
+    def _coarse_step(self, t_start: float, t_end: float, points_per_period: float) -> tuple[np.ndarray, float]:
+        """Each sample's coarse-grid step [s], (S,): ``points_per_period`` per period of its
+        first mode, and at least 16 cells over the window; and the most grid points of a sample."""
+        h = np.minimum((2 * np.pi / points_per_period) / self.omega_d[:, 0], (t_end - t_start) / 16)
+        n = (t_end - t_start) / h.min() + 1
+        if n > MAX_GRID_POINTS:
+            k = int(h.argmin())
+            raise ValueError(
+                f"the first natural frequency {self.omega_d[k, 0] / (2 * np.pi):.4g} Hz needs {int(n)} grid "
+                f"points over the {t_end - t_start:g} s window (at most {MAX_GRID_POINTS}): the design and model "
+                f"parameters are not those of a flexible manipulator this model describes")
+        return h, n
+
+    def _peak_rows(self, rows: slice, h: np.ndarray, terms: _Terms) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`peak_abs_tip` for the samples ``rows`` (coarse steps ``h`` (R,) [s], ``terms``
+        of those rows): the values and times (R,) each."""
+        a, s_blk, layout = self._coarse_grid(rows, h, terms)
+        seg, s_c = _coarse_candidates(a, s_blk, h, layout, terms.candidates)
+        s_b, Cc = self._scan(rows, h, terms, seg, s_c)
+        v = self._exact_abs(rows, terms, Cc, s_b)
+        r = _arange(len(h))[0]
+        j = v.argmax(1)
+        return v[r, j], terms.window[1][seg[r, j]] + s_b[r, j]
+
+    def _coarse_grid(self, rows: slice, h: np.ndarray, terms: _Terms):
+        """``|u|`` (float32) on the coarse grid of the samples ``rows``: (R, 1 + blocks B),
+        a leading zero (so that the window start can be a local maximum) and zeros past
+        each segment's end; the blocks' local start times (R, blocks) [s] and the layout."""
+        w, C, nF, o, window, modes = terms[:6]
+        lo, hi = window[2], window[3]
+        R = len(h)
+        layout = _block_layout(tuple(((hi - lo) // (float(h.min()) * COARSE_BLOCK) + 1).astype(int).tolist()), window)
+        g_blk, lo_blk, jB, q, length = layout[1:]
+        s_blk = lo_blk + jB * h[:, None]  # (R, blocks)
+        kc = nF + modes
+        X = C[g_blk, _arange(R)[0][:, None], :o + kc]  # (R, blocks, o + kc): [a + b s, b,] gamma e^{...s}
+        if o:
+            X[..., 0] += X[..., 1] * s_blk
+        th = (w[:, None, :kc] * s_blk[:, :, None]).astype(np.float32)
+        e = np.empty(th.shape, np.complex64)
+        np.cos(th, out=e.real)
+        np.sin(th, out=e.imag)
+        if self._damped:  # the torque's own terms are undamped
+            e[..., nF:] *= self._damping(rows, s_blk, slice(0, modes), -1)
+        X[..., o:] *= e
+        bh = h[:, None] * _arange(COARSE_BLOCK)[1]  # (R, B) offsets within a block [s]
+        Y = np.empty((R, o + kc, COARSE_BLOCK), complex)
+        if o:
+            Y[:, 0] = 1.0
+            Y[:, 1] = bh
+        th = (w[:, :kc, None] * bh[:, None, :]).astype(np.float32)
+        np.cos(th, out=Y.real[:, o:])
+        np.sin(th, out=Y.imag[:, o:])
+        if self._damped:
+            Y[:, o + nF:] *= self._damping(rows, bh, slice(0, modes), 1)
+        a = np.zeros((R, 1 + len(g_blk) * COARSE_BLOCK), np.float32)
+        u = np.matmul(X[:, :, None, :], Y[:, None]).real[:, :, 0, :]  # one (1 x K) @ (K x B) per block
+        np.abs(u, out=a[:, 1:].reshape(u.shape), where=q <= (length / h[:, None])[:, :, None])
+        return a, s_blk, layout
+
+    def _scan(self, rows: slice, h: np.ndarray, terms: _Terms, seg: np.ndarray, s_c: np.ndarray):
+        """The best of ``local_points`` points over two coarse cells around each candidate
+        (window segment ``seg``, local time ``s_c`` [s], (R, k)), all modes in float32,
+        inside the candidate's segment: its local time (R, k) [s] and the candidates'
+        coefficients (R, k, o + K)."""
+        w, C, nF, o, window = terms[:5]
+        g, slo, shi, shortest = window[0], window[4], window[5], window[6]
+        L = terms.local_points
+        R, k = s_c.shape
+        K = w.shape[1]
+        span = np.minimum(2 * h, shortest)[:, None]
+        dt = span / (L - 1)
+        s0 = np.minimum(np.maximum(s_c - 0.5 * span, slo[seg]), shi[seg] - span)  # scan starts
+        Cc = C[g[seg], _arange(R)[0][:, None]]  # (R, k, o + K)
+        th = w[:, None, :] * s0[:, :, None]
+        G = np.empty(th.shape, complex)
+        np.cos(th, out=G.real)
+        np.sin(th, out=G.imag)
+        if self._damped:
+            G[..., nF:] *= self._damping(rows, s0, slice(None), -1)
+        G *= Cc[..., o:]
+        X = np.empty((R, k, o + 2 * K), np.float32)  # [a + b s0, b,] real parts, -imaginary parts
+        if o:
+            np.multiply(Cc[..., 1].real, s0, out=X[..., 0])
+            X[..., 0] += Cc[..., 0].real
+            X[..., 1] = Cc[..., 1].real
+        X[..., o:o + K] = G.real
+        np.negative(G.imag, out=X[..., o + K:])
+        ldt = dt * _arange(L)[1]  # (R, L) offsets [s]
+        T = np.empty((R, o + 2 * K, L), np.float32)
+        if o:
+            T[:, 0] = 1.0
+            T[:, 1] = ldt
+        th = (w[:, :, None] * ldt[:, None, :]).astype(np.float32)
+        np.cos(th, out=T[:, o:o + K])
+        np.sin(th, out=T[:, o + K:])
+        if self._damped:
+            d = self._damping(rows, ldt, slice(None), 1)
+            T[:, o + nF:o + K] *= d
+            T[:, o + K + nF:] *= d
+        V = np.abs(np.matmul(X, T))  # (R, k, L): one (k x 2K) @ (2K x L) per sample
+        return s0 + _vertex(V) * dt, Cc
+
+    def _exact_abs(self, rows: slice, terms: _Terms, Cc: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Exact ``|u|`` (float64, all modes) at local times ``s`` (R, k) [s] of the segments
+        whose coefficients are ``Cc`` (R, k, o + K)."""
+        w, nF, o = terms.w, terms.nF, terms.o
+        th = w[:, None, :] * s[:, :, None]
+        e = np.empty(Cc.shape, complex)
+        if o:
+            e[..., 0] = 1.0
+            e[..., 1] = s
+        np.cos(th, out=e.real[..., o:])
+        np.sin(th, out=e.imag[..., o:])
+        if self._damped:
+            e[..., o + nF:] *= self._damping(rows, s, slice(None), -1)
+        return np.abs(np.vecdot(Cc.conj(), e).real)
+
+
+class _Terms(NamedTuple):
+    """A peak search's coefficients (:meth:`LinearResponse._peak_terms`) and settings."""
+
+    w: np.ndarray  #: (S, K) [rad/s]: the torque's own frequencies (nF, undamped), then omega_d
+    C: np.ndarray  #: (segments, S, o + K) complex: ``[a [m], b [m/s],] gamma_K [m]`` per segment
+    nF: int  #: number of torque frequencies
+    o: int  #: linear columns: 2 (``a + b s``), 0 when the torque has no constant or ramp part
+    window: _Window
+    search_modes: int
+    candidates: int
+    local_points: int
+
+
+def _coarse_candidates(a, s_blk, h, layout, candidates):
+    """The ``candidates`` highest local maxima of the coarse ``|u|`` ``a`` (R, 1 + N), as
+    (window segment (R, k), local time (R, k) [s])."""
+    M = a[:, 1:-1]
+    score = M * (M >= np.maximum(a[:, :-2], a[:, 2:]))
+    r = _arange(len(h))[0]
+    picks = []
+    for _ in range(candidates):  # k argmax passes: much faster than a partition here
+        j = score.argmax(1)
+        picks.append(j)
+        score[r, j] = -1.0
+    idx = np.array(picks).T
+    blk = idx // COARSE_BLOCK
+    return layout[0][blk], s_blk[r[:, None], blk] + (idx % COARSE_BLOCK) * h[:, None]
+
+
+def _vertex(V: np.ndarray) -> np.ndarray:
+    """Where the parabola through the highest of the samples ``V`` (R, k, L) and its two
+    neighbours peaks, in units of the sample spacing (R, k); at either end, the end."""
+    R, k, L = V.shape
+    j = np.minimum(np.maximum(V.argmax(2), 1), L - 2)
+    y = V[_arange(R)[0][:, None, None], _arange(k)[0][:, None], j[..., None] + _NEIGHBOURS]  # (R, k, 3)
+    curv = y[..., 0] + y[..., 2] - 2 * y[..., 1]  # < 0 around a maximum
+    off = np.divide(y[..., 0] - y[..., 2], 2 * curv, out=np.zeros(curv.shape, curv.dtype), where=curv < 0)
+    return j + np.minimum(np.maximum(off, -1.0), 1.0)
+
+
+
+def _check_search_options(points_per_period, search_modes, candidates, local_points) -> None:
+    """One ParameterError naming a peak-search option that is out of range."""
+    try:
+        _check_search_options_cached(points_per_period, search_modes, candidates, local_points)
+    except TypeError:  # an unhashable value: the same check, uncached, names it
+        _check_search_options_cached.__wrapped__(points_per_period, search_modes, candidates, local_points)
+
+
+@functools.lru_cache(maxsize=64)
+def _check_search_options_cached(points_per_period, search_modes, candidates, local_points) -> None:
+    for name, value, low, integer in (("points_per_period", points_per_period, 4.0, False),
+                                      ("search_modes", search_modes, 1, True), ("candidates", candidates, 1, True),
+                                      ("local_points", local_points, 3, True)):
+        ok = isinstance(value, (int, np.integer)) if integer else isinstance(value, (int, float, np.number))
+        if isinstance(value, bool) or not ok or not np.isfinite(value) or value < low:
+            kind = "an integer" if integer else "a number"
+            raise ParameterError(f"peak-search option {name} must be {kind} >= {low:g}, got {value!r}")
+
+
+@functools.lru_cache(maxsize=64)
+def _frequency_slots(seg_freq: tuple[float, ...]) -> tuple[tuple[float, ...], tuple[int, ...]]:
+    """The distinct torque frequencies [rad/s] of the segments and each segment's index
+    among them (-1: no sine term)."""
+    freqs = tuple(sorted({f for f in seg_freq if f}))
+    return freqs, tuple(freqs.index(f) if f else -1 for f in seg_freq)
+
+
+class _Window(tuple):
+    """The cached result of :func:`_window_segments`, hashed by identity (it holds arrays)."""
+
+    __hash__ = object.__hash__
+    __eq__ = object.__eq__
+
+
+@functools.lru_cache(maxsize=64)
+def _window_segments(starts: tuple[float, ...], t_start: float, t_end: float) -> _Window:
+    """The torque segments overlapping ``[t_start, t_end]`` and one more, a one-point
+    pseudo-segment at the window end (so that the end is a coarse-grid point): their
+    indices ``g``, starts ``t0`` [s], coarse-grid bounds ``lo``, ``hi`` and scan bounds
+    ``slo``, ``shi`` in local time [s], and the shortest real segment's length [s]."""
+    ends = starts[1:] + (np.inf,)
+    segs = [(g, max(t_start, a), min(t_end, b)) for g, (a, b) in enumerate(zip(starts, ends))
+            if a < t_end and b > t_start]
+    segs.append((segs[-1][0], t_end, t_end))
+    g = np.array([x[0] for x in segs])
+    t0 = np.array(starts)[g]
+    lo = np.array([x[1] for x in segs]) - t0
+    hi = np.array([x[2] for x in segs]) - t0
+    slo = lo.copy()
+    slo[-1] = slo[-2]  # the pseudo-segment is scanned as the last segment
+    return _Window(_read_only(g, t0, lo, hi, slo, hi) + (float(np.min((hi - lo)[:-1])),))
+
+
+@functools.lru_cache(maxsize=64)
+def _block_layout(counts: tuple[int, ...], window: _Window):
+    """Blocks of ``COARSE_BLOCK`` points, ``counts[i]`` of them for window segment i: each
+    block's window segment and torque segment, its segment's start ``lo`` [s], its first
+    point's index ``j B`` within the segment (float), the points' indices within the
+    segment (blocks, B) and the segment's length (blocks,) [s]."""
+    g, lo, hi = window[0], window[2], window[3]
+    seg = np.repeat(np.arange(len(counts)), counts)
+    jB = np.concatenate([np.arange(c) for c in counts]) * COARSE_BLOCK
+    q = (jB[:, None] + np.arange(COARSE_BLOCK)).astype(np.float32)
+    return _read_only(seg, g[seg], lo[seg], jB.astype(float), q, (hi - lo)[seg])
+
+
+@functools.lru_cache(maxsize=16)
+def _arange(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``arange(n)`` as integers and as floats (cached, read-only)."""
+    return _read_only(np.arange(n), np.arange(n, dtype=float))
+
+
+def _read_only(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The arrays, made read-only: they are cached and shared between calls."""
+    for a in arrays:
+        a.setflags(write=False)
+    return arrays
+
+
+_NEIGHBOURS = _read_only(np.array([-1, 0, 1]))[0]  #: offsets of a sample's neighbours
