@@ -362,9 +362,9 @@ class LinearResponse:
         a leading zero (so that the window start can be a local maximum) and zeros past
         each segment's end; the blocks' local start times (R, blocks) [s] and the layout."""
         w, C, nF, o, window, modes = terms[:6]
-        lo, hi = window[2], window[3]
         R = len(h)
-        layout = _block_layout(tuple(((hi - lo) // (float(h.min()) * COARSE_BLOCK) + 1).astype(int).tolist()), window)
+        cell = float(h.min()) * COARSE_BLOCK
+        layout = _block_layout(tuple(int(x // cell) + 1 for x in window[7]), window)
         g_blk, lo_blk, jB, q, length = layout[1:]
         s_blk = lo_blk + jB * h[:, None]  # (R, blocks)
         kc = nF + modes
@@ -532,7 +532,8 @@ def _window_segments(starts: tuple[float, ...], t_start: float, t_end: float) ->
     """The torque segments overlapping ``[t_start, t_end]`` and one more, a one-point
     pseudo-segment at the window end (so that the end is a coarse-grid point): their
     indices ``g``, starts ``t0`` [s], coarse-grid bounds ``lo``, ``hi`` and scan bounds
-    ``slo``, ``shi`` in local time [s], and the shortest real segment's length [s]."""
+    ``slo``, ``shi`` in local time [s], the shortest real segment's length [s] and the
+    segments' lengths (a list) [s]."""
     ends = starts[1:] + (np.inf,)
     segs = [(g, max(t_start, a), min(t_end, b)) for g, (a, b) in enumerate(zip(starts, ends))
             if a < t_end and b > t_start]
@@ -543,7 +544,7 @@ def _window_segments(starts: tuple[float, ...], t_start: float, t_end: float) ->
     hi = np.array([x[2] for x in segs]) - t0
     slo = lo.copy()
     slo[-1] = slo[-2]  # the pseudo-segment is scanned as the last segment
-    return _Window(_read_only(g, t0, lo, hi, slo, hi) + (float(np.min((hi - lo)[:-1])),))
+    return _Window(_read_only(g, t0, lo, hi, slo, hi) + (float(np.min((hi - lo)[:-1])), (hi - lo).tolist()))
 
 
 @functools.lru_cache(maxsize=64)
