@@ -22,7 +22,7 @@ SERVER = "/flexrbo/reliability_1"
 def test_service_answers_equal_in_process_answers(ros_env, nodes):
     from flexrbo_interfaces.srv import EvaluateDesigns, EvaluateReliability
 
-    from flexrbo_ros.nodes import conversions as cv
+    from flexrbo_ros import service as cv
     from flexrbo_ros.nodes.rosutil import to_dict
 
     nodes("reliability_node", env=ros_env, name="reliability_1")
@@ -137,7 +137,9 @@ def test_bad_request_flood_leaves_the_node_serving(ros_env, nodes):
         assert params["max_samples"].integer_value == 200000
         refused = c.set_parameters("/flexrbo/reliability_1", max_samples=10**9)
         assert not refused[0].successful and "read-only" in refused[0].reason
-        assert c.set_parameters("/flexrbo/reliability_1", samples=1000)[0].successful
+        # nor change what the others get when they leave a field empty (issue 15)
+        refused = c.set_parameters("/flexrbo/reliability_1", samples=1000)
+        assert not refused[0].successful and "read-only" in refused[0].reason
     assert proc.proc.poll() is None, proc.output
     assert "Traceback" not in proc.output
 

@@ -28,8 +28,11 @@ def suite_processes(domain: str) -> list[int]:
     return out
 
 
-def test_up_starts_the_suite_and_sigint_stops_it(ros_env, nodes):
-    up = nodes.run(cli_argv("up", "--workers", "2"), env=ros_env, name="up")
+def test_up_starts_the_suite_and_sigint_stops_it(ros_env, nodes, tmp_path):
+    # the workers take requests of minutes here (below: what stops while one runs)
+    config = tmp_path / "long.yaml"
+    config.write_text("/flexrbo/reliability:\n  ros__parameters:\n    max_request_seconds: 3600.0\n")
+    up = nodes.run(cli_argv("up", "--workers", "2", "--config", str(config)), env=ros_env, name="up")
     up.wait_for_line(r"flexrbo up: simulator, reliability_1, reliability_2, optimiser serving", timeout=90)
     assert len(suite_processes(ros_env["ROS_DOMAIN_ID"])) == 4
     echo = nodes.run(cli_argv("echo", "joint_states", "--count", "1", "--json"), env=ros_env, name="echo")
@@ -47,7 +50,7 @@ def test_up_starts_the_suite_and_sigint_stops_it(ros_env, nodes):
     # refused before sending: a count the message field would wrap (uint32), one line, status 2
     big = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--method", "mcs",
                              "--samples", str(2**32 + 100)), env=ros_env, name="big")
-    assert big.wait(timeout=60) == 2 and "--samples must be between 0 and" in big.output, big.output
+    assert big.wait(timeout=60) == 2 and "--samples: must be 0 (the default) or between 2 and" in big.output, big.output
     # --namespace is honoured: no server there
     other = nodes.run(cli_argv("call", "reliability", "--design", "2e-5", "0.002", "0.028", "--namespace", "/nosuch",
                                "--timeout", "2"), env=ros_env, name="other")
