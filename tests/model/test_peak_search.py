@@ -13,7 +13,7 @@ from flexrbo_ros.model import manoeuvre as mv
 from flexrbo_ros.model.dynamics import build_system, linear_response
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, ManipulatorParameters, ParameterError
 from flexrbo_ros.model.uncertainty import UncertaintyModel
-from flexrbo_ros.paper_tables import TABLE2_DESIGNS
+from flexrbo_ros.report.paper_values import TABLE2_DESIGNS
 
 P = ManipulatorParameters()
 WINDOW = mv.window(P.manoeuvre)
