@@ -118,7 +118,13 @@ def test_node_obeys_torque_commands_through_repeated_divergence(ros_env, nodes):
     with RosClient(ros_env) as c:
         efforts = _effort_log(c)
         assert c.spin_until(lambda: len(efforts) > 5, 30), "no joint_states"
-        _publish_for(c, COMMAND, 3.5)  # ~7 s of simulation at 2x: five or six divergences
+        # ~7 s of simulation at 2x: five or six divergences; a loaded machine lags behind
+        # real time, so the commands go on (at most 20 s) until three have happened
+        deadline = time.monotonic() + 20.0
+        _publish_for(c, COMMAND, 3.5)
+        while sum("the state diverged at" in line for line in sim.lines) < 3 and time.monotonic() < deadline:
+            _publish_for(c, COMMAND, 0.5)
+        _publish_for(c, COMMAND, 1.0)  # the last second: the command alone
         t_end = time.monotonic()
         lines = list(sim.lines)
     diverged = [line for line in lines if "the state diverged at" in line]
