@@ -10,8 +10,8 @@ Table 6 bounds from ``numpy.random.default_rng([seed, client])``.
 
 Counted: answers; lost (no answer within ``--timeout`` s, or the call failed); wrong
 (an answer that differs from the in-process library's for the same request, computed
-after the load by the node's own conversions and library calls
-(:mod:`flexrbo_ros.nodes.backend`), compared field by field except the timings and the
+after the load by the node's own validation and library calls
+(:mod:`flexrbo_ros.service`), compared field by field except the timings and the
 timing text); latency p50/p95 from each call's send to its answer, per service and
 overall. Exit status 1 when an answer is lost or wrong.
 
@@ -65,48 +65,38 @@ def _request(spec: dict):
 
 
 def client_main(client: int, calls: int, timeout: float) -> int:
-    """One client: its calls in turn, one JSON line per call on stdout."""
-    import rclpy
-    from rclpy.node import Node
-
+    """One client (the client library's SuiteClient): its calls in turn, one JSON line per call."""
     from flexrbo_interfaces.srv import EvaluateDesigns, EvaluateReliability
-    from flexrbo_ros.nodes.rosutil import to_dict
+    from flexrbo_ros.client import NoAnswer, SuiteClient
+    from flexrbo_ros.service.messages import to_dict
 
-    rclpy.init()
-    node = Node(f"bench_load_{client}", namespace="/flexrbo")
     types = {"evaluate_reliability": EvaluateReliability, "evaluate_designs": EvaluateDesigns}
-    clients = {}
-    try:
+    with SuiteClient(name=f"bench_load_{client}") as suite:
         for i, spec in enumerate(call_specs(client, calls)):
-            name = f"{spec['server']}/{spec['service']}"
-            if name not in clients:
-                clients[name] = node.create_client(types[spec["service"]], name)
-                clients[name].wait_for_service(timeout_sec=30.0)
             t = time.perf_counter()
-            fut = clients[name].call_async(_request(spec))
-            rclpy.spin_until_future_complete(node, fut, timeout_sec=timeout)
+            try:
+                res = suite.call(types[spec["service"]], f"{spec['server']}/{spec['service']}", _request(spec), timeout)
+                answer = to_dict(res)
+            except NoAnswer:
+                answer = None
             latency = time.perf_counter() - t
-            answer = to_dict(fut.result()) if fut.done() and fut.exception() is None else None
             print(json.dumps({"client": client, "i": i, "latency_s": latency, "answer": answer}), flush=True)
-    finally:
-        node.destroy_node()
-        rclpy.shutdown()
     return 0
 
 
 def reference(spec: dict, params) -> dict:
-    """The in-process answer's fields for a call (the node's own conversions and library calls)."""
+    """The in-process answer's fields for a call (the node's own validation and library calls)."""
     from flexrbo_interfaces.msg import Objectives
-    from flexrbo_ros.nodes import backend
-    from flexrbo_ros.nodes import conversions as cv
-    from flexrbo_ros.nodes.rosutil import fill, to_dict
+    from flexrbo_ros.service import evaluate, queries
+    from flexrbo_ros.service.messages import fill, to_dict
 
     f = spec["fields"]
     if spec["service"] == "evaluate_reliability":
-        q = cv.reliability_query([f["design"]], f["method"], f.get("samples", 0), f.get("seed", -1), params=params)
-        return backend.evaluate_reliability(q, params)
-    q = cv.designs_query(f["designs"], True, f["method"], params=params)
-    return {"success": True, "objectives": [to_dict(fill(Objectives(), r)) for r in backend.evaluate_designs(q, params)]}
+        q = queries.reliability_query([f["design"]], f["method"], f.get("samples", 0), f.get("seed", -1), params=params)
+        return evaluate.evaluate_reliability(q, params)
+    q = queries.designs_query(f["designs"], True, f["method"], params=params)
+    return {"success": True,
+            "objectives": [to_dict(fill(Objectives(), r)) for r in evaluate.evaluate_designs(q, params)]}
 
 
 def same(answer: dict, ref: dict) -> bool:

@@ -108,6 +108,7 @@ class SuiteClient:
             raise ValueError(middleware_refusal(exc)) from None
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._clients: dict[tuple, Any] = {}
 
     def close(self) -> None:
         try:
@@ -164,20 +165,20 @@ class SuiteClient:
         return matches()[0]
 
     def call(self, srv_type, name: str, request, timeout: float = 0.0):
-        """``request`` to the service ``name``; its response. ``timeout`` 0: no limit."""
-        client = self.node.create_client(srv_type, name)
-        try:
-            limit = timeout if timeout > 0 else None
-            if not self.spin_until(client.service_is_ready, limit if limit is not None else DISCOVERY_WAIT * 4):
-                raise NoAnswer(f"service {name} not available")
-            fut = client.call_async(request)
-            self._wait_while_present(fut, client.service_is_ready, limit,
-                                     lambda: client.remove_pending_request(fut),
-                                     f"the server of {name} is gone (it stopped before answering)",
-                                     f"no answer from {name} within {timeout:g} s")
-            return fut.result()
-        finally:
-            self.node.destroy_client(client)
+        """``request`` to the service ``name``; its response. ``timeout`` 0: no limit.
+        The client of each service is made once and kept."""
+        key = (srv_type, name)
+        if key not in self._clients:
+            self._clients[key] = self.node.create_client(srv_type, name)
+        client = self._clients[key]
+        limit = timeout if timeout > 0 else None
+        if not self.spin_until(client.service_is_ready, limit if limit is not None else DISCOVERY_WAIT * 4):
+            raise NoAnswer(f"service {name} not available")
+        fut = client.call_async(request)
+        self._wait_while_present(fut, client.service_is_ready, limit, lambda: client.remove_pending_request(fut),
+                                 f"the server of {name} is gone (it stopped before answering)",
+                                 f"no answer from {name} within {timeout:g} s")
+        return fut.result()
 
     def _wait_while_present(self, fut, present: Callable[[], bool], timeout: float | None,
                             abandon: Callable[[], Any], gone: str, late: str) -> None:

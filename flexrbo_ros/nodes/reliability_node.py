@@ -21,13 +21,16 @@ only, not the wait). A ROS 2 service call cannot be cancelled, so a computation 
 its end even when its client has gone. The pool signals completion through a guard
 condition, which wakes the executor to resume the awaiting coroutine.
 
-Parameters (declared with descriptors; the request fields that are empty or 0, or -1
-for the seeds, take these): ``method``, ``samples``, ``seed``, ``fidelity``, ``uncertainty``,
-``sigma_samples``, ``sigma_seed``; read-only: the limits ``max_samples``, ``max_designs``,
-``max_total_samples`` (so no client can lift them), ``max_concurrent``, ``model_threads`` (threads of a
-large model call, default 1: workers usually share the machine's cores), ``model_file``
-(YAML of model parameters, as ``--params``) and ``model_overrides`` (``group.name=value``
-strings, as ``--set``).
+Parameters (declared from :data:`~flexrbo_ros.service.declarations.RELIABILITY_NODE`, all
+read-only: set at start-up from a parameter file or ``--ros-args``): the defaults that the
+request fields left empty (0, or -1 for the seeds) take (``method``, ``samples``, ``seed``,
+``fidelity``, ``uncertainty``, ``sigma_samples``, ``sigma_seed``: a change by one client would
+change what every other gets), the limits of one request (``max_samples``, ``max_designs``,
+``max_total_samples``, ``max_request_seconds``: its predicted time, from the cost per model run
+measured at start-up and followed on large requests), ``max_concurrent``, ``model_threads``
+(threads of a large model call, default 1: workers usually share the machine's cores),
+``model_file`` (YAML of model parameters, as ``--params``) and ``model_overrides``
+(``group.name=value`` strings, as ``--set``).
 """
 
 from __future__ import annotations
