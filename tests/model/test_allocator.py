@@ -17,8 +17,8 @@ from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import ManipulatorParameters
 P = ManipulatorParameters()
 rng = np.random.default_rng(0)
-X = np.broadcast_to([2e-5, 0.002, 0.027], (400, 3))
-u = rng.normal(size=(400, 3))
+X = np.broadcast_to([2e-5, 0.002, 0.027], (4096, 3))  # temporaries far above the mmap threshold
+u = rng.normal(size=(4096, 3))
 tip_vibration(X, P, u, threads=1)  # warm-up: the heap grows to its working size
 r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
 for _ in range(3):
