@@ -2,6 +2,10 @@
 the tip vibration measure delta (D8) with the linear (exact modal) or nonlinear (Eq. 9)
 model. One call handles many designs and many uncertain-input samples at once: row n of
 ``designs`` goes with row n of ``u``.
+
+The hub is driven as ``manoeuvre.drive`` says (D7): by the feed-forward torque of the
+nominal rigid inertia (a free hub in Eq. 9), or along the prescribed slew (the hub row
+of Eq. 9 gives the torque, the link moves as a cantilever on a hub of given motion).
 """
 
 from __future__ import annotations
@@ -33,11 +37,23 @@ class System:
     params: ManipulatorParameters
 
     @property
+    def prescribed(self) -> bool:
+        """Whether the hub follows the slew exactly (``manoeuvre.drive = "prescribed"``)."""
+        return self.params.manoeuvre.drive == "prescribed"
+
+    @property
     def torque_scale(self) -> np.ndarray:
-        """(N,) nominal rigid inertia [kg m^2] (cycloidal, bang-bang) or 1 (sampled torque)."""
-        if mv.uses_inertia_scale(self.params.manoeuvre):
+        """(N,) nominal rigid inertia [kg m^2] (cycloidal, bang-bang) or 1 (sampled torque);
+        1 for a prescribed hub, whose profile is its acceleration [rad/s^2]."""
+        if mv.uses_inertia_scale(self.params.manoeuvre) and not self.prescribed:
             return self.properties.nominal_inertia
         return np.ones(self.matrices.n_samples)
+
+    @property
+    def response_hub(self) -> str:
+        """The hub condition of the time response: ``free`` (torque-driven) or
+        ``clamped`` (the link's modes on a hub of prescribed motion)."""
+        return "clamped" if self.prescribed else "free"
 
 
 def build_system(designs, params: ManipulatorParameters, u=None, uncertainty: str = "lumped") -> System:
@@ -49,10 +65,32 @@ def build_system(designs, params: ManipulatorParameters, u=None, uncertainty: st
 
 
 def linear_response(system: System, md: Modes | None = None) -> LinearResponse:
-    """The exact modal response of the linearised model to the manoeuvre."""
-    md = md or modes(system.matrices, "free")
+    """The exact modal response of the linearised model to the manoeuvre; ``md`` the modes
+    of ``system.response_hub`` (computed when None)."""
+    md = md or modes(system.matrices, system.response_hub)
     zeta = modal_damping_ratios(md.omega, system.params.damping)
-    return LinearResponse(md, zeta, mv.segments(system.params.manoeuvre), system.torque_scale, system.matrices.mesh.tip_index)
+    tip = system.matrices.mesh.tip_index
+    coupling = None
+    if system.prescribed:
+        tip, coupling = tip - 1, system.matrices.M[:, 1:, 0]  # psi coordinates, m_psiphi
+    return LinearResponse(md, zeta, mv.segments(system.params.manoeuvre), system.torque_scale, tip, coupling)
+
+
+def hub_torque(system: System, response: LinearResponse, t) -> np.ndarray:
+    """The actuator torque tau_1 [N m] of the linear model at shared times t (nt,) [s]:
+    (S, nt). Feed-forward (D7): the applied profile. Prescribed: the hub row of Eq. 9
+    linearised, ``tau = m_phiphi phi_ref'' + m_phipsi psi''`` (no damping acts on the hub)."""
+    man = system.params.manoeuvre
+    if not system.prescribed:
+        return mv.torque(man, t, system.torque_scale)
+    t = np.asarray(t, dtype=float).reshape(-1)
+    accel = mv.reference_motion(man, t)[2]
+    tau = system.matrices.M[:, 0, 0, None] * accel[None, :]
+    tt = np.broadcast_to(t, tau.shape)
+    for c, r, cols, s in response._by_segment(tt):
+        etadd = response._modal(c, r, s)[2]
+        tau[r, cols] += np.einsum("qm,qm->q", response.reaction[r], etadd)
+    return tau
 
 
 def _check_fidelity(fidelity: str) -> None:

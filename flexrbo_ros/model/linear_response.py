@@ -47,26 +47,48 @@ MAX_GRID_POINTS = 5_000_000
 
 
 class LinearResponse:
-    """Closed-form modal response of S samples to a segmented torque.
+    """Closed-form modal response of S samples to a segmented torque or hub motion.
 
-    ``modes``: free-hub modes (mode 0 rigid); ``zeta`` (S, m) damping ratios;
-    ``scale`` (S,) torque scale (nominal inertia, or 1 for a sampled torque [N m]);
-    ``tip_index`` index of u_tip in q.
+    ``modes``: free-hub modes (mode 0 rigid) for a hub driven by the torque
+    ``scale * profile`` (``manoeuvre.drive = "feedforward"``), or clamped-hub modes with
+    ``coupling`` for a hub that follows the profile as its acceleration exactly
+    (``"prescribed"``); ``zeta`` (S, m) damping ratios; ``scale`` (S,) torque scale
+    (nominal inertia, or 1 for a sampled torque [N m]; 1 for a prescribed motion);
+    ``tip_index`` index of u_tip in the coordinates of ``modes`` (q, or psi when clamped).
+
+    ``coupling`` (S, 2n) is ``m_psiphi`` [kg m, kg m^2], the hub/elastic column of
+    ``M(q=0)``: row psi of Eq. 9 with the hub angle given is ``M_psipsi psi'' + K psi =
+    -m_psiphi phi''``, and the elastic motion reacts on the hub with ``m_phipsi psi'' =
+    sum_m reaction_m eta_m''`` (``reaction`` (S, m), zero for a torque-driven hub). With a
+    prescribed hub the rigid coordinate is the hub angle itself, so :meth:`evaluate`
+    (``hub=True``) and :meth:`hub_rate` give the prescribed slew.
     """
 
-    def __init__(self, modes: Modes, zeta: np.ndarray, segments: list[Segment], scale: np.ndarray, tip_index: int):
-        if modes.hub != "free":
-            raise ValueError("the time response needs the free-hub modes")
-        self.omega = modes.omega[:, 1:]
-        self.zeta = zeta[:, 1:]
+    def __init__(self, modes: Modes, zeta: np.ndarray, segments: list[Segment], scale: np.ndarray, tip_index: int,
+                 coupling: np.ndarray | None = None):
+        if (modes.hub == "clamped") != (coupling is not None):
+            raise ValueError("a torque-driven hub needs the free-hub modes, a prescribed hub the clamped-hub modes "
+                             "and the coupling m_psiphi")
+        el = modes.elastic
+        scale = np.asarray(scale, float)
+        self.omega = modes.omega[:, el]
+        self.zeta = zeta[:, el]
         self.sigma = self.zeta * self.omega
         self.omega_d = self.omega * np.sqrt(1 - self.zeta**2)
-        self.tip_shape = modes.shapes[:, tip_index, 1:]
-        self.hub_shape = modes.shapes[:, 0, 1:]
-        self.rigid_hub = modes.shapes[:, 0, 0]
-        gain = modes.shapes[:, 0, :] * np.asarray(scale, float)[:, None]
-        self._gain = gain[:, 1:]
-        self._rgain = gain[:, 0]
+        self.tip_shape = modes.shapes[:, tip_index, el]
+        if coupling is None:
+            self.hub_shape = modes.shapes[:, 0, 1:]
+            self.rigid_hub = modes.shapes[:, 0, 0]
+            gain = modes.shapes[:, 0, :] * scale[:, None]
+            self._gain = gain[:, 1:]
+            self._rgain = gain[:, 0]
+            self.reaction = np.zeros_like(self.omega)
+        else:  # the hub follows the profile: its angle is the rigid coordinate, of unit gain
+            self.hub_shape = np.zeros_like(self.omega)
+            self.rigid_hub = np.ones(self.omega.shape[0])
+            self.reaction = np.einsum("sdm,sd->sm", modes.shapes, coupling)
+            self._gain = -self.reaction * scale[:, None]
+            self._rgain = scale
         self.segments = segments
         self.starts = np.array([s.t0 for s in segments])
         S, m = self.omega.shape

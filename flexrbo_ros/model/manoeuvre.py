@@ -1,10 +1,14 @@
-"""The slew manoeuvre and its feed-forward torque (decision D7).
+"""The slew manoeuvre, its feed-forward torque and its prescribed hub motion (decision D7).
 
 A torque profile is a list of :class:`Segment` on which the torque per unit scale is
 ``p0 + p1 s + amp sin(freq s + phase)``, ``s = t - t0``. For the cycloidal and bang-bang
 profiles the unit is the rigid-body angular acceleration [rad/s^2] and the scale is the
 nominal rigid inertia ``J = I_m1 + rho A L^3 / 3 + m_p L^2`` [kg m^2]; for a sampled
 torque the unit is N m and the scale is 1. After the slew the torque is zero.
+
+With ``manoeuvre.drive = "prescribed"`` the same segments are the hub's acceleration
+itself: :func:`reference_motion` integrates them into the slew's angle and rate, which
+the hub follows exactly, and the torque is computed from the motion (Eq. 9).
 """
 
 from __future__ import annotations
@@ -32,6 +36,18 @@ class Segment:
         if self.amp:
             out = out + self.amp * np.sin(self.freq * s + self.phase)
         return out
+
+    def integrals(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The first and second integrals of :meth:`value` from ``t0`` to ``t``: for an
+        acceleration [rad/s^2], the rate [rad/s] and angle [rad] gained since ``t0``."""
+        s = t - self.t0
+        first = self.p0 * s + self.p1 * s**2 / 2
+        second = self.p0 * s**2 / 2 + self.p1 * s**3 / 6
+        if self.amp:
+            W, th = self.freq, self.phase
+            first = first + self.amp * (np.cos(th) - np.cos(W * s + th)) / W
+            second = second + self.amp * (s * np.cos(th) / W - (np.sin(W * s + th) - np.sin(th)) / W**2)
+        return first, second
 
 
 def segments(man: Manoeuvre) -> list[Segment]:
@@ -70,6 +86,27 @@ def torque(man: Manoeuvre, t: np.ndarray, scale: np.ndarray | float = 1.0) -> np
         sel = (t >= seg.t0) & (t < seg.t1)
         unit[sel] = seg.value(t[sel])
     return np.atleast_1d(np.asarray(scale, float))[:, None] * unit[None, :]
+
+
+def reference_motion(man: Manoeuvre, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The slew from rest, angle phi [rad], rate phi' [rad/s] and acceleration phi''
+    [rad/s^2] at times t (nt,) [s]: the segments integrated exactly (the hub motion of
+    ``drive = "prescribed"``; cycloidal and bang-bang profiles only)."""
+    if not uses_inertia_scale(man):
+        raise ValueError("a sampled torque prescribes no hub motion (reference_motion needs cycloidal or bang-bang)")
+    t = np.asarray(t, dtype=float)
+    angle, rate, accel = np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
+    angle0 = rate0 = 0.0
+    for seg in segments(man):
+        sel = (t >= seg.t0) & (t < seg.t1)
+        first, second = seg.integrals(t[sel])
+        accel[sel] = seg.value(t[sel])
+        rate[sel] = rate0 + first
+        angle[sel] = angle0 + rate0 * (t[sel] - seg.t0) + second
+        if np.isfinite(seg.t1):
+            first, second = seg.integrals(np.array(seg.t1))
+            angle0, rate0 = angle0 + rate0 * (seg.t1 - seg.t0) + float(second), rate0 + float(first)
+    return angle, rate, accel
 
 
 def window(man: Manoeuvre) -> tuple[float, float]:

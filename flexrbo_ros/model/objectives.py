@@ -1,6 +1,8 @@
 """The paper's objectives and constraints (Table 1), batched over designs.
 
-- f1 ``actuator_power`` ``Pot = max_t tau(t) phi_dot(t)`` [W] on the nominal model (D7).
+- f1 ``actuator_power`` ``Pot = max_t tau(t) phi_dot(t)`` [W] on the nominal model (D7),
+  with the feed-forward torque, or (``manoeuvre.drive = "prescribed"``) the torque of the
+  prescribed motion from Eq. 9 (:func:`.dynamics.hub_torque`).
 - f2 ``mass`` ``m = rho L b h + 2 I_m1 / r_m1^2 + m_p1`` [kg] (D2).
 - f3 ``sigma_omega1`` standard deviation of omega_1 [rad/s] over the uncertain inputs:
   sample-based from ``n_s`` Latin-hypercube samples (the paper uses n_s = 100), or a
@@ -22,7 +24,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from . import manoeuvre as mv
-from .dynamics import build_system, linear_response
+from .dynamics import build_system, hub_torque, linear_response
 from .modal import modes
 from .parameters import ManipulatorParameters, ParameterError, resolve_params, validate_designs, within_bounds
 from .section import area, second_moment
@@ -98,14 +100,13 @@ def natural_frequencies(designs, params: ManipulatorParameters | None = None, u=
 
 
 def actuator_power(designs, params: ManipulatorParameters | None = None, system=None, response=None) -> np.ndarray:
-    """f1: ``max_t tau(t) phi_dot(t)`` [W] over the slew, nominal linear model, (K,)."""
+    """f1: ``max_t tau(t) phi_dot(t)`` [W] over the slew, nominal linear model, (K,); the
+    torque is the applied one or, for a prescribed hub, the one its motion takes."""
     params = resolve_params(params)
     system = system or build_system(validate_designs(designs, params), params)
     response = response or linear_response(system)
-    man = params.manoeuvre
-    t = np.linspace(0.0, man.duration, POWER_POINTS)
-    tau = mv.torque(man, t, system.torque_scale)
-    return np.max(tau * response.hub_rate(t), axis=1)
+    t = np.linspace(0.0, params.manoeuvre.duration, POWER_POINTS)
+    return np.max(hub_torque(system, response, t) * response.hub_rate(t), axis=1)
 
 
 def sigma_omega1(
@@ -182,9 +183,9 @@ def evaluate(
     params = resolve_params(params)
     x = validate_designs(designs, params)
     system = build_system(x, params)
-    md = modes(system.matrices, "free")
+    md = modes(system.matrices, system.response_hub)
     response = linear_response(system, md)
-    w = md.omega_elastic if params.hub.frequencies == "free" else modes(system.matrices, "clamped").omega_elastic
+    w = md.omega_elastic if params.hub.frequencies == md.hub else modes(system.matrices, params.hub.frequencies).omega_elastic
     t0, t1 = mv.window(params.manoeuvre)
     y_t = static_tip_deflection(x, params)
     h1 = y_t - params.limits.static_deflection

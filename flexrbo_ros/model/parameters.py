@@ -121,14 +121,27 @@ class Link(_Validated):
             raise ParameterError(f"Link.section must be one of {SECTION_FORMULAS}, got {self.section!r}")
 
 
+#: how the hub is driven through the slew (D7): the paper's "the torque tau_1 is applied
+#: (see Fig. 4b)" (Sect. 4.1) with Fig. 4b lost reads either way
+DRIVES = ("feedforward", "prescribed")
+
+
 @dataclass(frozen=True)
 class Manoeuvre(_Validated):
-    """Rest-to-rest slew with feed-forward torque from the nominal rigid inertia (D7).
+    """Rest-to-rest slew of the hub (D7).
 
     ``profile`` is ``cycloidal`` (sine acceleration; default), ``bang-bang`` or ``sampled``
     (then ``torque_samples`` gives tau [N m] at ``torque_times`` [s], linear in between,
     zero afterwards). ``window`` (D8) is ``motion`` (peak over ``[0, T + rest_time]``,
     the default) or ``residual`` (peak over ``[T, T + rest_time]`` only).
+
+    ``drive`` reads Sect. 4.1's "the manipulator starts its motion at the rest ... and the
+    torque tau_1 is applied (see Fig. 4b)" (Fig. 4b is lost): ``feedforward`` (default)
+    applies the torque of the nominal rigid inertia times the slew's acceleration, and the
+    hub moves as Eq. 9 makes it; ``prescribed`` is a servo-controlled joint: the hub angle
+    follows the slew exactly after rest (held at ``angle`` afterwards) and tau_1 is
+    whatever Eq. 9 needs for that motion, computed per sample, so the actual payload and
+    link load the link in full. ``prescribed`` needs a slew profile (cycloidal or bang-bang).
     """
 
     _zero_ok = ("rest_time",)
@@ -138,6 +151,7 @@ class Manoeuvre(_Validated):
     rest_time: float = 0.5  #: t_r [s] observed after the slew
     profile: str = "cycloidal"
     window: str = "motion"
+    drive: str = "feedforward"  #: feedforward (torque of the nominal rigid inertia) | prescribed (hub follows the slew)
     torque_times: tuple[float, ...] = ()
     torque_samples: tuple[float, ...] = ()
 
@@ -147,6 +161,11 @@ class Manoeuvre(_Validated):
             raise ParameterError(f"Manoeuvre.profile must be cycloidal, bang-bang or sampled, got {self.profile!r}")
         if self.window not in ("motion", "residual"):
             raise ParameterError(f"Manoeuvre.window must be motion or residual, got {self.window!r}")
+        if self.drive not in DRIVES:
+            raise ParameterError(f"Manoeuvre.drive must be one of {DRIVES}, got {self.drive!r}")
+        if self.drive == "prescribed" and self.profile == "sampled":
+            raise ParameterError("Manoeuvre.drive=prescribed needs a slew profile (cycloidal or bang-bang): a sampled "
+                                 "torque prescribes no hub motion")
         if self.window == "residual" and not self.rest_time > 0:
             raise ParameterError("Manoeuvre.window=residual needs rest_time > 0 (the window is [T, T + rest_time])")
         for name in ("torque_times", "torque_samples"):  # numbers, whatever the profile
@@ -196,9 +215,22 @@ class Limits(_Validated):
     tip_force: float = 1.0  #: f_t [N] for the static tip deflection (D3)
 
 
+#: how the uncertain inputs of Eq. 19 share their standard normal variables (D9)
+CORRELATIONS = ("independent", "common")
+
+
 @dataclass(frozen=True)
 class Uncertainty(_Validated):
-    """Dispersions of x_u = [E, rho, m_p1] (Eq. 19, D9) and the KL field settings (D10)."""
+    """Dispersions of x_u = [E, rho, m_p1] (Eq. 19, D9) and the KL field settings (D10).
+
+    ``correlation`` reads Eq. 19, ``m_p1(theta) = m_p1 + m_p1 delta_mp1 xi(theta)``,
+    ``rho(theta) = rho + rho delta_rho xi(theta)``, ``E(theta) = E + E delta_E xi(theta)``
+    with "xi(theta) ... the normal distributed random variable": ``independent``
+    (default, D9) gives each input its own standard normal variable; ``common`` takes the
+    equation literally, one variable xi for all three, so they move together. With KL
+    fields (D10) ``common`` gives E(x) and rho(x) the same KL coefficients and m_p1 the
+    field's value at the tip, ``m_p1 (1 + delta_mp1 H(L))``.
+    """
 
     cov_youngs_modulus: float = 0.05  #: delta_E [-]
     cov_density: float = 0.05  #: delta_rho [-]
@@ -209,6 +241,7 @@ class Uncertainty(_Validated):
     correlation_length: float = 0.25  #: l_cor [m]
     n_kl: int = 4  #: KL terms per field
     field_domain: str = "element"  #: element (paper's Omega_x = one element) | link
+    correlation: str = "independent"  #: independent (one variable per input) | common (one xi for all, Eq. 19)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -216,6 +249,8 @@ class Uncertainty(_Validated):
             raise ParameterError(f"Uncertainty.n_kl must be an integer in [1, 50], got {self.n_kl!r}")
         if self.field_domain not in ("element", "link"):
             raise ParameterError(f"Uncertainty.field_domain must be element or link, got {self.field_domain!r}")
+        if self.correlation not in CORRELATIONS:
+            raise ParameterError(f"Uncertainty.correlation must be one of {CORRELATIONS}, got {self.correlation!r}")
         if self.cov_youngs_modulus == self.cov_density == self.cov_tip_mass == 0.0:
             raise ParameterError("Uncertainty: at least one cov must be > 0 (with none, nothing is uncertain and the "
                                  "reliability is 0 or 1: compare the deterministic delta with limits.vibration)")

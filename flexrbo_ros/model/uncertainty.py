@@ -11,6 +11,11 @@ standard-normal space ``u`` to the FE properties of each sample.
   u_mp]``. The density field enters every density-dependent term (m_phiphi, m_phipsi,
   M_psipsi) through the quadrature of :mod:`.fem`.
 
+With ``uncertainty.correlation = "common"`` (Eq. 19 read literally: one ``xi(theta)``
+for the three inputs) the lumped ``u`` is ``[xi]`` and ``E, rho, m_p`` all take it; the
+fields share one set of KL coefficients, ``u = [xi...]``, and the tip mass takes the
+field's value at the tip, ``m_p = m_p0 (1 + delta_mp H(L))``.
+
 Gaussian inputs can become non-physical far in the tails (a 20 % tip mass is negative at
 ``u_mp < -5``): E and rho are floored at 1 % of their mean and m_p at 0, so a FORM
 iteration that wanders there gets a finite answer.
@@ -66,6 +71,11 @@ class UncertaintyModel:
         return kl_expansion(domain, unc.correlation_length, unc.n_kl)
 
     @property
+    def common(self) -> bool:
+        """Whether the inputs share their standard normal variables (Eq. 19 literally)."""
+        return self.params.uncertainty.correlation == "common"
+
+    @property
     def n_fields(self) -> int:
         """Independent KL fields per property (one per element, or one for the link)."""
         return self.mesh.n_elements if self.params.uncertainty.field_domain == "element" else 1
@@ -73,16 +83,32 @@ class UncertaintyModel:
     @property
     def dim(self) -> int:
         if self.mode == "lumped":
-            return 3
-        return 2 * self.n_fields * self.params.uncertainty.n_kl + 1
+            return 1 if self.common else 3
+        k = self.n_fields * self.params.uncertainty.n_kl
+        return k if self.common else 2 * k + 1
 
     @property
     def names(self) -> list[str]:
         if self.mode == "lumped":
-            return ["youngs_modulus", "density", "tip_mass"]
+            return ["xi"] if self.common else ["youngs_modulus", "density", "tip_mass"]
         n = self.params.uncertainty.n_kl
+        if self.common:
+            return [f"xi_{f + 1}_{r + 1}" for f in range(self.n_fields) for r in range(n)]
         xi = [f"xi_{p}_{f + 1}_{r + 1}" for p in ("E", "rho") for f in range(self.n_fields) for r in range(n)]
         return xi + ["tip_mass"]
+
+    def _variables(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The standard normal variables of E, rho and m_p in ``u`` (N, dim): (N,) each
+        (lumped) or the KL coefficients (N, n_fields n_kl) of E and rho and m_p's (N,)
+        (field). With a common variable the three are the same one (Eq. 19)."""
+        if self.mode == "lumped":
+            return (u[:, 0], u[:, 0], u[:, 0]) if self.common else (u[:, 0], u[:, 1], u[:, -1])
+        k = self.n_fields * self.params.uncertainty.n_kl
+        if self.common:
+            m = self.mesh
+            tip = np.full((m.n_elements, 1), m.length)  # the last row is the tip of the last element
+            return u, u, self._field_multipliers(u, 1.0, tip)[:, -1, 0] - 1.0
+        return u[:, :k], u[:, k : 2 * k], u[:, -1]
 
     def _field_multipliers(self, xi: np.ndarray, cov: float, x: np.ndarray | None = None) -> np.ndarray:
         """``1 + cov H(x)`` at positions x (E, G) along the link [m] (default: the Gauss
@@ -123,14 +149,14 @@ class UncertaintyModel:
                 raise ValueError(f"u must have shape ({N}, {self.dim}), got {u.shape}")
             if not np.all(np.isfinite(u)):
                 raise ParameterError("u (the standard-normal inputs) must be finite")
+            xi_e, xi_r, xi_m = self._variables(u)
             if self.mode == "lumped":
-                e_mult = (1 + unc.cov_youngs_modulus * u[:, 0]).reshape(shape)
-                r_mult = (1 + unc.cov_density * u[:, 1]).reshape(shape)
+                e_mult = (1 + unc.cov_youngs_modulus * xi_e).reshape(shape)
+                r_mult = (1 + unc.cov_density * xi_r).reshape(shape)
             else:
-                k = self.n_fields * unc.n_kl
-                e_mult = self._field_multipliers(u[:, :k], unc.cov_youngs_modulus)
-                r_mult = self._field_multipliers(u[:, k : 2 * k], unc.cov_density)
-            mp = np.maximum(mp0 * (1 + unc.cov_tip_mass * u[:, -1]), 0.0)
+                e_mult = self._field_multipliers(xi_e, unc.cov_youngs_modulus)
+                r_mult = self._field_multipliers(xi_r, unc.cov_density)
+            mp = np.maximum(mp0 * (1 + unc.cov_tip_mass * xi_m), 0.0)
             e_mult = np.maximum(e_mult, FLOOR)
             r_mult = np.maximum(r_mult, FLOOR)
         rho_a = (rho0 * A).reshape(shape) * r_mult
@@ -146,16 +172,16 @@ class UncertaintyModel:
         u = np.atleast_2d(np.asarray(u, float))
         p = self.params
         unc = p.uncertainty
-        mp = p.tip.mass * np.maximum(1 + unc.cov_tip_mass * u[:, -1:], 0.0)
+        xi_e, xi_r, xi_m = self._variables(u)
+        mp = p.tip.mass * np.maximum(1 + unc.cov_tip_mass * xi_m[:, None], 0.0)
         if self.mode == "lumped":
-            E = p.material.youngs_modulus * np.maximum(1 + unc.cov_youngs_modulus * u[:, :1], FLOOR)
-            rho = p.material.density * np.maximum(1 + unc.cov_density * u[:, 1:2], FLOOR)
+            E = p.material.youngs_modulus * np.maximum(1 + unc.cov_youngs_modulus * xi_e[:, None], FLOOR)
+            rho = p.material.density * np.maximum(1 + unc.cov_density * xi_r[:, None], FLOOR)
             return ["youngs_modulus", "density", "tip_mass"], np.hstack([E, rho, mp])
         m = self.mesh
-        k = self.n_fields * unc.n_kl
         mid = (np.arange(m.n_elements) + 0.5) * m.element_length
-        E = p.material.youngs_modulus * np.maximum(self._field_multipliers(u[:, :k], unc.cov_youngs_modulus, mid[:, None])[:, :, 0], FLOOR)
-        rho = p.material.density * np.maximum(self._field_multipliers(u[:, k : 2 * k], unc.cov_density, mid[:, None])[:, :, 0], FLOOR)
+        E = p.material.youngs_modulus * np.maximum(self._field_multipliers(xi_e, unc.cov_youngs_modulus, mid[:, None])[:, :, 0], FLOOR)
+        rho = p.material.density * np.maximum(self._field_multipliers(xi_r, unc.cov_density, mid[:, None])[:, :, 0], FLOOR)
         names = [f"youngs_modulus@x={x:.4g}" for x in mid] + [f"density@x={x:.4g}" for x in mid] + ["tip_mass"]
         return names, np.hstack([E, rho, mp])
 
