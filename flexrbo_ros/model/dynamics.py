@@ -43,9 +43,9 @@ class System:
 
     @property
     def torque_scale(self) -> np.ndarray:
-        """(N,) nominal rigid inertia [kg m^2] (cycloidal, bang-bang) or 1 (sampled torque);
-        1 for a prescribed hub, whose profile is its acceleration [rad/s^2]."""
-        if mv.uses_inertia_scale(self.params.manoeuvre) and not self.prescribed:
+        """(N,) nominal rigid inertia [kg m^2] (cycloidal, bang-bang) or 1 (sampled torque):
+        the scale of the feed-forward torque (a prescribed hub takes :func:`hub_torque`)."""
+        if mv.uses_inertia_scale(self.params.manoeuvre):
             return self.properties.nominal_inertia
         return np.ones(self.matrices.n_samples)
 
@@ -69,11 +69,12 @@ def linear_response(system: System, md: Modes | None = None) -> LinearResponse:
     of ``system.response_hub`` (computed when None)."""
     md = md or modes(system.matrices, system.response_hub)
     zeta = modal_damping_ratios(md.omega, system.params.damping)
+    segments = mv.segments(system.params.manoeuvre)
     tip = system.matrices.mesh.tip_index
-    coupling = None
-    if system.prescribed:
-        tip, coupling = tip - 1, system.matrices.M[:, 1:, 0]  # psi coordinates, m_psiphi
-    return LinearResponse(md, zeta, mv.segments(system.params.manoeuvre), system.torque_scale, tip, coupling)
+    if not system.prescribed:
+        return LinearResponse(md, zeta, segments, system.torque_scale, tip)
+    # psi coordinates; the profile is the hub's acceleration [rad/s^2], loading via m_psiphi
+    return LinearResponse(md, zeta, segments, np.ones(system.matrices.n_samples), tip - 1, system.matrices.M[:, 1:, 0])
 
 
 def hub_torque(system: System, response: LinearResponse, t) -> np.ndarray:

@@ -121,6 +121,8 @@ class Link(_Validated):
             raise ParameterError(f"Link.section must be one of {SECTION_FORMULAS}, got {self.section!r}")
 
 
+#: where the vibration measure delta is taken (D8): the whole motion or after the slew
+WINDOWS = ("motion", "residual")
 #: how the hub is driven through the slew (D7): the paper's "the torque tau_1 is applied
 #: (see Fig. 4b)" (Sect. 4.1) with Fig. 4b lost reads either way
 DRIVES = ("feedforward", "prescribed")
@@ -159,7 +161,7 @@ class Manoeuvre(_Validated):
         super().__post_init__()
         if self.profile not in ("cycloidal", "bang-bang", "sampled"):
             raise ParameterError(f"Manoeuvre.profile must be cycloidal, bang-bang or sampled, got {self.profile!r}")
-        if self.window not in ("motion", "residual"):
+        if self.window not in WINDOWS:
             raise ParameterError(f"Manoeuvre.window must be motion or residual, got {self.window!r}")
         if self.drive not in DRIVES:
             raise ParameterError(f"Manoeuvre.drive must be one of {DRIVES}, got {self.drive!r}")
