@@ -1,6 +1,7 @@
 """Issue 16's study: every reading of the paper beside its printed numbers.
 
     .venv/bin/python bench/study_readings.py --docs --out study.md   # the tables of docs/model.md
+    .venv/bin/python bench/study_readings.py --box --out box.md      # FORM over the design box
     .venv/bin/python bench/study_readings.py                         # quick (make bench)
 
 ``--docs``: Table 2 with the paper's 15,000 LHS samples per design, the type-I optima of
@@ -19,7 +20,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from flexrbo_ros.study.readings import Reading, render_markdown, run_study, table4
+from flexrbo_ros.study.readings import (PREVIOUS, Reading, all_readings, box_check, render_box, render_markdown,
+                                       run_study, table4)
 
 
 def _final(study, readings, population: int, generations: int, log) -> object:
@@ -38,6 +40,8 @@ def main(argv=None) -> int:
     ap.add_argument("--docs", action="store_true", help="the documented scale (about 15 min on 2 cores)")
     ap.add_argument("--out", type=Path, help="write the markdown here (default: print it)")
     ap.add_argument("--candidates", type=int, default=3, help="nearest well-posed readings run at full scale")
+    ap.add_argument("--box", action="store_true",
+                    help="only FORM against MCS at 200 random designs for each motion-window reading")
     args = ap.parse_args(argv)
     samples, pop, gen = (15000, 20, 20) if args.docs else (3000, 12, 10)
     t0 = time.perf_counter()
@@ -45,12 +49,22 @@ def main(argv=None) -> int:
     def log(message: str) -> None:
         print(f"[{time.perf_counter() - t0:6.0f} s] {message}", file=sys.stderr, flush=True)
 
+    if args.box:
+        readings: dict[tuple, Reading] = {}
+        for r in all_readings():  # one per reliability key (the hub does not enter delta)
+            if r.window == "motion":
+                readings.setdefault(r.reliability_key, r)
+        checks = {}
+        for r in readings.values():
+            log(f"design box: {r.label}")
+            checks[r] = box_check(r.params())
+        return _write("FORM against LHS (4,000 samples) at 200 random designs inside Table 6's bounds (seed 5)\n\n"
+                      + render_box(checks) + "\n", args.out, log)
     study = run_study(samples=samples, population=pop, generations=gen, progress=log)
-    today = Reading()
-    finals = [today]  # today's, the nearest consistent readings, the nearest well-posed one
-    for r in study.ranked()[: args.candidates] + study.ranked(consistent=False)[:1]:
-        if r.reading not in finals:
-            finals.append(r.reading)
+    today = PREVIOUS
+    finals = [today, Reading.of()]  # before issue 16, the defaults, the nearest consistent and well-posed ones
+    finals = list(dict.fromkeys(finals + [r.reading for r in study.ranked()[: args.candidates]]
+                                + [r.reading for r in study.ranked(consistent=False)[:1]]))
     text = "## Reduced scale\n\n" + render_markdown(study)
     if args.docs:  # the finals alone, every Table 4 at the paper's scale
         full = _final(study, finals, 45, 100, log)
@@ -59,10 +73,14 @@ def main(argv=None) -> int:
             study, detail=finals, sections=("summary", "table4"))
     nearest = study.nearest()
     text += (f"\nNearest consistent reading: {nearest.reading.label} (overall {nearest.distances['overall']:.3f}; "
-             f"today's {study.result(today).distances['overall']:.3f}).\n")
-    if args.out:
-        args.out.write_text(text)
-        log(f"wrote {args.out}")
+             f"before issue 16 {study.result(today).distances['overall']:.3f}).\n")
+    return _write(text, args.out, log)
+
+
+def _write(text: str, out: Path | None, log) -> int:
+    if out:
+        out.write_text(text)
+        log(f"wrote {out}")
     else:
         print(text)
     return 0

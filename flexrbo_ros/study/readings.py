@@ -33,9 +33,10 @@ from scipy.stats import norm
 
 from flexrbo_ros.model import objectives as obj
 from flexrbo_ros.model.dynamics import tip_vibration
-from flexrbo_ros.model.parameters import (CORRELATIONS, DRIVES, HUB_FREQUENCIES, WINDOWS, ManipulatorParameters,
-                                          resolve_params)
+from flexrbo_ros.model.parameters import (CORRELATIONS, DESIGN_LOWER, DESIGN_UPPER, DRIVES, HUB_FREQUENCIES, WINDOWS,
+                                          ManipulatorParameters, resolve_params)
 from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
+from flexrbo_ros.optimisation.evaluation import EvaluationSettings, InProcessEvaluator, full_evaluator
 from flexrbo_ros.optimisation.problems import problem_spec
 from flexrbo_ros.paper_tables import FIG4_OMEGA, TABLE2, TABLE2_DESIGNS, TABLE4
 from flexrbo_ros.model.uncertainty import UncertaintyModel, standard_normal_samples
@@ -55,16 +56,24 @@ TABLE4_DESIGNS = np.array([TABLE4[k][0] for k in TABLE4_ROWS])
 TABLE4_VALUES = np.array([TABLE4[k][1] for k in TABLE4_ROWS])
 #: Table 5's nominal design [I_m1, h, b] (the parameters' defaults), of Fig. 4
 TABLE5_DESIGN = ManipulatorParameters().design.to_array()
+#: LHS samples that replace a FORM answer that did not converge
+FALLBACK_SAMPLES = 4000
 
 
 @dataclass(frozen=True)
 class Reading:
     """One combination of the options where the paper reads two ways."""
 
-    drive: str = "feedforward"  #: manoeuvre.drive
-    correlation: str = "independent"  #: uncertainty.correlation
-    hub: str = "free"  #: hub.frequencies
-    window: str = "motion"  #: manoeuvre.window
+    drive: str  #: manoeuvre.drive
+    correlation: str  #: uncertainty.correlation
+    hub: str  #: hub.frequencies
+    window: str  #: manoeuvre.window
+
+    @classmethod
+    def of(cls, params: ManipulatorParameters | None = None) -> "Reading":
+        """The reading of ``params`` (default: the defaults)."""
+        p = resolve_params(params)
+        return cls(p.manoeuvre.drive, p.uncertainty.correlation, p.hub.frequencies, p.manoeuvre.window)
 
     @property
     def overrides(self) -> dict[str, str]:
@@ -84,6 +93,10 @@ class Reading:
     @property
     def label(self) -> str:
         return f"{self.drive}, {self.correlation}, {self.hub} hub, {self.window}"
+
+
+#: the defaults before issue 16 ("today" in the issue): the study's baseline
+PREVIOUS = Reading("feedforward", "independent", "free", "motion")
 
 
 def all_readings() -> tuple[Reading, ...]:
@@ -150,6 +163,47 @@ def table2(params: ManipulatorParameters, *, samples: int = 15000, seed: int = 0
                   delta_cov(params, TABLE2_DESIGNS[0], seed=seed), implied_spread(params))
 
 
+@dataclass(frozen=True)
+class BoxCheck:
+    """FORM against LHS-MCS over random designs inside Table 6's bounds: where the
+    optimiser goes, not only at Table 2's designs."""
+
+    form: np.ndarray
+    mcs: np.ndarray
+    converged: np.ndarray
+    samples: int
+
+    @property
+    def spread(self) -> np.ndarray:
+        """The designs whose R_f by MCS lies in (0.01, 0.99)."""
+        return (self.mcs > 0.01) & (self.mcs < 0.99)
+
+    @property
+    def error(self) -> np.ndarray:
+        return np.abs(self.form - self.mcs)
+
+
+def box_check(params: ManipulatorParameters, *, designs: int = 200, samples: int = 4000, seed: int = 5) -> BoxCheck:
+    """FORM and LHS (``samples``) at ``designs`` uniform random designs (seeded)."""
+    X = DESIGN_LOWER + np.random.default_rng(seed).random((designs, 3)) * (DESIGN_UPPER - DESIGN_LOWER)
+    form = design_reliability(X, params, method="form")
+    mcs = design_reliability(X, params, method="lhs", samples=samples)
+    return BoxCheck(np.array([r.reliability for r in form]), np.array([r.reliability for r in mcs]),
+                    np.array([r.converged for r in form]), samples)
+
+
+def render_box(checks: dict[Reading, BoxCheck]) -> str:
+    """One row per reading: how often FORM stops early or errs by more than 0.03."""
+    rows = []
+    for reading, c in checks.items():
+        conv = c.converged.astype(bool)
+        rows.append([_short(reading, ("drive", "correlation", "window")), str(len(c.mcs)), str(int(c.spread.sum())),
+                     str(int(np.sum(~conv & c.spread))), str(int(np.sum(c.error > WELL_POSED_FORM_ERROR))),
+                     f"{c.error[conv].max():.3f}", f"{c.error.max():.3f}"])
+    return _table(["drive/correlation/window", "designs", "0.01 < R_f(MCS) < 0.99", "FORM not converged there",
+                   "abs(FORM - MCS) > 0.03", "max error, converged", "max error, all"], rows)
+
+
 # ---- Fig. 4 -----------------------------------------------------------------------------
 def fig4(params: ManipulatorParameters) -> np.ndarray:
     """omega_1, omega_2 [rad/s] at Table 5's nominal design (hub ``hub.frequencies``), (2,)."""
@@ -162,6 +216,38 @@ def relative_error(values, paper) -> float:
 
 
 # ---- Table 4 ----------------------------------------------------------------------------
+def checked_reliability(X: np.ndarray, params: ManipulatorParameters) -> tuple[np.ndarray, np.ndarray]:
+    """R_f of designs X (K, 3) by FORM, by LHS (:data:`FALLBACK_SAMPLES`, seed 0) where
+    FORM did not converge; and which rows fell back, (K,) each. A peak whose maximum
+    moves from the accelerating to the braking phase kinks delta(u), and the improved
+    HL-RF can stop off the limit state there (R_f 0.41 against MCS's 0.24 was seen)."""
+    form = design_reliability(X, params, method="form")
+    R = np.array([r.reliability for r in form])
+    bad = ~np.array([r.converged for r in form], dtype=bool)
+    if bad.any():
+        R[bad] = [r.reliability for r in design_reliability(X[bad], params, method="lhs", samples=FALLBACK_SAMPLES)]
+    return R, bad
+
+
+@dataclass
+class CheckedEvaluator:
+    """An optimiser evaluator whose R_f are :func:`checked_reliability`'s: FORM's where it
+    converged, else LHS's, so that an optimum never rests on a FORM that stopped early."""
+
+    inner: InProcessEvaluator
+
+    def __call__(self, X) -> dict[str, np.ndarray]:
+        out = self.inner(X)
+        if "reliability" in out:
+            bad = np.asarray(out["reliability_converged"]) == 0  # NaN (skipped) is not bad
+            if bad.any():
+                X = np.asarray(X, float)
+                res = design_reliability(X[bad], self.inner.params, method="lhs", samples=FALLBACK_SAMPLES)
+                out["reliability"] = out["reliability"].copy()
+                out["reliability"][bad] = [r.reliability for r in res]
+        return out
+
+
 def objective_of(problem: str) -> str:
     """The quantity a type-I problem minimises (``actuator_power``, ``mass``, ...)."""
     return problem_spec(problem).objectives[0]
@@ -221,8 +307,7 @@ class PaperDesigns:
 def paper_designs(params: ManipulatorParameters) -> PaperDesigns:
     """Power, mass, sigma_omega1 (n_s = 100), R_f (FORM) and h2 at Table 4's designs."""
     o = obj.evaluate(TABLE4_DESIGNS, params)
-    rel = design_reliability(TABLE4_DESIGNS, params, method="form")
-    return PaperDesigns(o.actuator_power, o.mass, o.sigma_omega1, np.array([r.reliability for r in rel]), o.h2)
+    return PaperDesigns(o.actuator_power, o.mass, o.sigma_omega1, checked_reliability(TABLE4_DESIGNS, params)[0], o.h2)
 
 
 @dataclass(frozen=True)
@@ -231,7 +316,8 @@ class Table4:
 
     designs: np.ndarray  #: (9, 3)
     values: np.ndarray  #: (9,) each problem's objective
-    reliability: np.ndarray  #: (9,) R_f (FORM) of the optimum
+    reliability: np.ndarray  #: (9,) R_f of the optimum as the search saw it (checked_reliability)
+    reliability_mcs: np.ndarray  #: (9,) R_f of the optimum by 15,000 LHS samples (a check)
     feasible: np.ndarray  #: (9,)
     population: int
     generations: int
@@ -247,17 +333,23 @@ class Table4:
 
 
 def table4(params: ManipulatorParameters, *, population: int = 20, generations: int = 20, seed: int = 1) -> Table4:
-    """Solve I-a, I-b, I-c at Table 4's bounds R(l) = 0, 0.33, 0.66 with ``params``."""
+    """Solve I-a, I-b, I-c at Table 4's bounds R(l) = 0, 0.33, 0.66 with ``params`` (the
+    reliabilities by :class:`CheckedEvaluator`)."""
     settings = OptimiserSettings(population=population, generations=generations, seed=seed)
     designs, values, rel, feasible = [], [], [], []
     for problem, bound in TABLE4_ROWS:
-        res = optimise(problem, min_reliability=bound, params=params, settings=settings)
+        spec = problem_spec(problem, bound)
+        res = optimise(spec, params=params, settings=settings,
+                       evaluator=CheckedEvaluator(InProcessEvaluator(spec, params)),
+                       final_evaluator=CheckedEvaluator(full_evaluator(spec, params, EvaluationSettings())))
         sol = res.solutions[0]
         designs.append(sol["design"])
         values.append(sol[objective_of(problem)])
         rel.append(sol["reliability"])
         feasible.append(sol["feasible"])
-    return Table4(np.array(designs), np.array(values), np.array(rel), np.array(feasible), population, generations, seed)
+    designs = np.array(designs)
+    mcs = np.array([r.reliability for r in design_reliability(designs, params, method="lhs", samples=15000)])
+    return Table4(designs, np.array(values), np.array(rel), mcs, np.array(feasible), population, generations, seed)
 
 
 # ---- the study --------------------------------------------------------------------------
@@ -432,7 +524,8 @@ def render_table4(study: Study, results: Sequence[ReadingResult] | None = None, 
         for r in cols:
             cell = _value(problem, r.table4.values[k])
             if designs:
-                cell += f" {_design(r.table4.designs[k])} R={r.table4.reliability[k]:.2f}"
+                cell += (f" {_design(r.table4.designs[k])} R={r.table4.reliability[k]:.3f}"
+                         f" (MCS {r.table4.reliability_mcs[k]:.3f})")
             row.append(cell + ("" if r.table4.feasible[k] else " (infeasible)"))
         rows.append(row)
     rows.append(["mean rel. err. (all 9)", ""] + [f"{r.table4.distance:.2f}" for r in cols])
@@ -453,7 +546,8 @@ def render_markdown(study: Study, *, detail: Sequence[Reading] = (), sections: S
         "summary": ("Summary (distances: 0 = the paper's numbers)", lambda: render_summary(study)),
         "table2": ("Table 2: R_f by MCS / by FORM (FORM's model runs)", lambda: render_table2(study)),
         "fig4": ("Fig. 4: natural frequencies at Table 5's design", lambda: render_fig4(study)),
-        "paper_designs": ("Table 4 at the paper's designs: the row's objective / R_f (FORM)",
+        "paper_designs": ("Table 4 at the paper's designs: the row's objective / R_f (FORM; LHS where it did not "
+                          "converge)",
                           lambda: render_paper_designs(study, [r for r in study.results if r.table2.well_posed])),
         "table4": ("Table 4 optimised (GA population x generations)", lambda: render_table4(study)),
     }
@@ -462,6 +556,6 @@ def render_markdown(study: Study, *, detail: Sequence[Reading] = (), sections: S
         title, render = parts[name]
         out += ["", title, "", render()]
     if detail:
-        out += ["", "Table 4 optimised, with the optima [I_m1, h, b] and R_f (FORM)", "",
+        out += ["", "Table 4 optimised, with the optima [I_m1, h, b], R_f as the search saw it and by MCS", "",
                 render_table4(study, [study.result(r) for r in detail], designs=True)]
     return "\n".join(out) + "\n"

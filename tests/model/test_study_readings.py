@@ -13,7 +13,7 @@ from flexrbo_ros.study import readings as st
 
 def test_the_readings_are_every_combination_and_set_their_options():
     all_ = st.all_readings()
-    assert len(set(all_)) == 16 and st.Reading() in all_
+    assert len(set(all_)) == 16 and st.PREVIOUS in all_ and st.Reading.of() in all_
     p = st.Reading("prescribed", "common", "clamped", "residual").params()
     assert (p.manoeuvre.drive, p.uncertainty.correlation, p.hub.frequencies, p.manoeuvre.window) == (
         "prescribed", "common", "clamped", "residual")
@@ -40,13 +40,14 @@ def test_implied_spread_inverts_a_lognormal_delta():
 
 
 def test_a_small_study_runs_and_renders_beside_the_paper():
-    study = st.run_study([st.Reading(), st.Reading(hub="clamped")], samples=400,
+    clamped_reading = st.Reading("feedforward", "independent", "clamped", "motion")
+    study = st.run_study([st.PREVIOUS, clamped_reading], samples=400,
                          optimise_readings=lambda reading, t2: False)
     today, clamped = study.results
     assert today.table2 is clamped.table2  # the hub condition does not enter delta
     assert today.table4 is None and today.table2.well_posed
     assert clamped.at_paper.h2_violations == 3 and today.at_paper.h2_violations == 0  # Table 4's thin optima
-    assert study.nearest().reading == st.Reading()
+    assert study.nearest().reading == st.PREVIOUS
     text = st.render_markdown(study)
     for printed in ("0.7113", "0.2903", "69.06", "599.41", "4.47"):
         assert printed in text
