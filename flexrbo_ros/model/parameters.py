@@ -83,7 +83,7 @@ class Hub(_Validated):
     inertia: float = 0.1  #: I_m1 [kg m^2] (Table 5 nominal; Table 6 bounds it for the design)
     radius: float = 0.01  #: r_m1 [m]
     #: the hub of omega_1, omega_2, sigma_omega1 and h2 (D4): free (the hub coordinate of
-    #: Eq. 9 included; default) | clamped (a cantilever); the time response always has a free hub
+    #: Eq. 9 included; default) | clamped (a cantilever); manoeuvre.drive sets the time response's
     frequencies: str = "free"
 
     def __post_init__(self) -> None:
@@ -141,9 +141,10 @@ class Manoeuvre(_Validated):
     torque tau_1 is applied (see Fig. 4b)" (Fig. 4b is lost): ``feedforward`` (default)
     applies the torque of the nominal rigid inertia times the slew's acceleration, and the
     hub moves as Eq. 9 makes it; ``prescribed`` is a servo-controlled joint: the hub angle
-    follows the slew exactly after rest (held at ``angle`` afterwards) and tau_1 is
+    follows the slew exactly from rest (held at ``angle`` afterwards) and tau_1 is
     whatever Eq. 9 needs for that motion, computed per sample, so the actual payload and
-    link load the link in full. ``prescribed`` needs a slew profile (cycloidal or bang-bang).
+    link load the link in full. ``prescribed`` needs a slew profile (cycloidal or
+    bang-bang): a sampled torque is applied with ``feedforward``.
     """
 
     _zero_ok = ("rest_time",)
@@ -167,7 +168,7 @@ class Manoeuvre(_Validated):
             raise ParameterError(f"Manoeuvre.drive must be one of {DRIVES}, got {self.drive!r}")
         if self.drive == "prescribed" and self.profile == "sampled":
             raise ParameterError("Manoeuvre.drive=prescribed needs a slew profile (cycloidal or bang-bang): a sampled "
-                                 "torque prescribes no hub motion")
+                                 "torque prescribes no hub motion (apply it with manoeuvre.drive=feedforward)")
         if self.window == "residual" and not self.rest_time > 0:
             raise ParameterError("Manoeuvre.window=residual needs rest_time > 0 (the window is [T, T + rest_time])")
         for name in ("torque_times", "torque_samples"):  # numbers, whatever the profile
@@ -227,9 +228,9 @@ class Uncertainty(_Validated):
 
     ``correlation`` reads Eq. 19, ``m_p1(theta) = m_p1 + m_p1 delta_mp1 xi(theta)``,
     ``rho(theta) = rho + rho delta_rho xi(theta)``, ``E(theta) = E + E delta_E xi(theta)``
-    with "xi(theta) ... the normal distributed random variable": ``independent``
-    (default, D9) gives each input its own standard normal variable; ``common`` takes the
-    equation literally, one variable xi for all three, so they move together. With KL
+    with "xi(theta) ... the normal distributed random variable": ``common`` (default,
+    docs/decisions.md D9) takes the equation literally, one variable xi for all three, so
+    they move together; ``independent`` gives each input its own standard normal variable. With KL
     fields (D10) ``common`` gives E(x) and rho(x) the same KL coefficients and m_p1 the
     field's value at the tip, ``m_p1 (1 + delta_mp1 H(L))``.
     """
@@ -243,7 +244,7 @@ class Uncertainty(_Validated):
     correlation_length: float = 0.25  #: l_cor [m]
     n_kl: int = 4  #: KL terms per field
     field_domain: str = "element"  #: element (paper's Omega_x = one element) | link
-    correlation: str = "independent"  #: independent (one variable per input) | common (one xi for all, Eq. 19)
+    correlation: str = "common"  #: independent (one variable per input) | common (one xi for all, Eq. 19)
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -1,9 +1,9 @@
 """Uncertain inputs x_u (Eq. 19, D9) and random fields (Eqs. 13-18, D10), mapped from
 standard-normal space ``u`` to the FE properties of each sample.
 
-- ``lumped`` (default, D9): ``u = [u_E, u_rho, u_mp]``,
-  ``E = E0 (1 + delta_E u_E)``, ``rho = rho0 (1 + delta_rho u_rho)``,
-  ``m_p = m_p0 (1 + delta_mp u_mp)``.
+- ``lumped`` (default, D9): with ``uncertainty.correlation = "independent"``
+  ``u = [u_E, u_rho, u_mp]``, ``E = E0 (1 + delta_E u_E)``, ``rho = rho0 (1 + delta_rho
+  u_rho)``, ``m_p = m_p0 (1 + delta_mp u_mp)``.
 - ``field`` (D10): ``E(x) = E0 (1 + delta_E H_E(x))`` and ``rho(x) = rho0 (1 + delta_rho
   H_rho(x))`` with ``H`` the KL expansion of the unit exponential-kernel field over each
   element (``field_domain="element"``, independent per element: the paper's
@@ -11,10 +11,10 @@ standard-normal space ``u`` to the FE properties of each sample.
   u_mp]``. The density field enters every density-dependent term (m_phiphi, m_phipsi,
   M_psipsi) through the quadrature of :mod:`.fem`.
 
-With ``uncertainty.correlation = "common"`` (Eq. 19 read literally: one ``xi(theta)``
-for the three inputs) the lumped ``u`` is ``[xi]`` and ``E, rho, m_p`` all take it; the
-fields share one set of KL coefficients, ``u = [xi...]``, and the tip mass takes the
-field's value at the tip, ``m_p = m_p0 (1 + delta_mp H(L))``.
+With ``uncertainty.correlation = "common"`` (the default, docs/decisions.md; Eq. 19 read
+literally: one ``xi(theta)`` for the three inputs) the lumped ``u`` is ``[xi]`` and ``E,
+rho, m_p`` all take it; the fields share one set of KL coefficients, ``u = [xi...]``, and
+the tip mass takes the field's value at the tip, ``m_p = m_p0 (1 + delta_mp H(L))``.
 
 Gaussian inputs can become non-physical far in the tails (a 20 % tip mass is negative at
 ``u_mp < -5``): E and rho are floored at 1 % of their mean and m_p at 0, so a FORM

@@ -15,7 +15,7 @@ from flexrbo_ros import allocator
 applied = allocator.keep_freed_memory()
 from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import ManipulatorParameters
-P = ManipulatorParameters()
+P = ManipulatorParameters().override({"uncertainty.correlation": "independent"})  # u = [u_E, u_rho, u_mp]
 rng = np.random.default_rng(0)
 X = np.broadcast_to([2e-5, 0.002, 0.027], (400, 3))
 u = rng.normal(size=(400, 3))

@@ -9,7 +9,7 @@ from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import ManipulatorParameters
 from flexrbo_ros.model.uncertainty import standard_normal_samples
 
-P = ManipulatorParameters()
+P = ManipulatorParameters().override({"uncertainty.correlation": "independent"})  # D9: u = [u_E, u_rho, u_mp]
 TABLE2 = TABLE2_DESIGNS
 
 

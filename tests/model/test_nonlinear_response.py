@@ -11,7 +11,7 @@ from flexrbo_ros.model.nonlinear_response import MidpointIntegrator, integrate
 from flexrbo_ros.model.parameters import ManipulatorParameters
 from flexrbo_ros.model.uncertainty import standard_normal_samples
 
-PARAMS = ManipulatorParameters()
+PARAMS = ManipulatorParameters().override({"uncertainty.correlation": "independent"})  # u = [u_E, u_rho, u_mp]
 DESIGNS = np.array([[2e-5, 0.0025, 0.029], [5e-6, 0.001, 0.025], [5e-5, 0.002, 0.027]])
 
 

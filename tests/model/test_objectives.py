@@ -35,8 +35,10 @@ def test_cycloidal_power_matches_the_rigid_body_formula():
 
 def test_sigma_omega1_sample_and_first_order_estimates_agree():
     x = np.array([[2e-5, 0.0025, 0.029], [5e-6, 0.0015, 0.027]])
-    s = objectives.sigma_omega1(x, P, n_samples=4000, seed=1)
-    fo = objectives.sigma_omega1(x, P, method="first-order")
+    # independent inputs: omega_1 is nearly linear in each, so the two agree to 5 %
+    indep = P.override({"uncertainty.correlation": "independent"})
+    s = objectives.sigma_omega1(x, indep, n_samples=4000, seed=1)
+    fo = objectives.sigma_omega1(x, indep, method="first-order")
     np.testing.assert_allclose(s, fo, rtol=0.05)
     # with only E uncertain, omega ~ sqrt(E) exactly: sigma_omega1 = omega1 * delta_E / 2
     only_e = P.override({"uncertainty.cov_density": 1e-12, "uncertainty.cov_tip_mass": 1e-12})

@@ -12,7 +12,7 @@ from flexrbo_ros.model import parallel
 from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, ManipulatorParameters, ParameterError
 
-PARAMS = ManipulatorParameters()
+PARAMS = ManipulatorParameters().override({"uncertainty.correlation": "independent"})  # u = [u_E, u_rho, u_mp]
 
 
 def _rows(n, seed):

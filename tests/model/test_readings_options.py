@@ -15,8 +15,9 @@ from flexrbo_ros.model.parameters import ManipulatorParameters, ParameterError
 from flexrbo_ros.model.section import second_moment
 from flexrbo_ros.model.uncertainty import UncertaintyModel, standard_normal_samples
 
-PRESCRIBED = ManipulatorParameters().override({"manoeuvre.drive": "prescribed"})
-COMMON = ManipulatorParameters().override({"uncertainty.correlation": "common"})
+INDEPENDENT = ManipulatorParameters().override({"uncertainty.correlation": "independent"})  # u = [u_E, u_rho, u_mp]
+PRESCRIBED = INDEPENDENT.override({"manoeuvre.drive": "prescribed"})
+COMMON = ManipulatorParameters().override({"uncertainty.correlation": "common"})  # explicit, whatever the default
 DESIGNS = np.array([[2e-5, 0.0025, 0.029], [5e-6, 0.001, 0.025], [5e-5, 0.002, 0.027]])
 #: Table 4(c)'s three designs
 TABLE4C = np.array([[7.9813e-6, 0.0017, 0.0259], [4.2563e-5, 0.0030, 0.0259], [3.6548e-5, 0.0028, 0.0280]])
@@ -122,7 +123,7 @@ def test_prescribed_payload_loads_the_link():
     grid = np.linspace(-2, 2, 9)
     u = np.zeros((9, 3))
     u[:, 2] = grid
-    ff = tip_vibration(np.broadcast_to(DESIGNS[0], (9, 3)), ManipulatorParameters(), u)
+    ff = tip_vibration(np.broadcast_to(DESIGNS[0], (9, 3)), INDEPENDENT.override({"manoeuvre.drive": "feedforward"}), u)
     pr = tip_vibration(np.broadcast_to(DESIGNS[0], (9, 3)), PRESCRIBED, u)
     slope_ff = np.polyfit(grid, np.log(ff), 1)[0]
     slope_pr = np.polyfit(grid, np.log(pr), 1)[0]
@@ -186,7 +187,7 @@ def test_the_options_reach_every_path_and_bad_values_are_one_line_errors():
     with pytest.raises(ParameterError, match="prescribed needs a slew profile"):
         ManipulatorParameters().override({"manoeuvre.drive": "prescribed", "manoeuvre.profile": "sampled",
                                           "manoeuvre.torque_times": [0.0, 1.0], "manoeuvre.torque_samples": [1.0, 0.0]})
-    # the defaults are today's: feed-forward torque, independent inputs
+    # the defaults (docs/decisions.md): feed-forward torque, one xi for the three inputs
     p = ManipulatorParameters()
-    assert (p.manoeuvre.drive, p.uncertainty.correlation) == ("feedforward", "independent")
-    assert "drive = 'feedforward'" in ManipulatorParameters.__doc__ and "correlation = 'independent'" in ManipulatorParameters.__doc__
+    assert (p.manoeuvre.drive, p.uncertainty.correlation) == ("feedforward", "common")
+    assert "drive = 'feedforward'" in ManipulatorParameters.__doc__ and "correlation = 'common'" in ManipulatorParameters.__doc__

@@ -21,6 +21,8 @@ from flexrbo_ros.reliability import (ManipulatorLimitState, design_reliability, 
                                      monte_carlo)
 
 D = np.array([2e-5, 0.0025, 0.029])
+#: the three inputs of D9 as three variables, u = [u_E, u_rho, u_mp]
+IND = ManipulatorParameters().override({"uncertainty.correlation": "independent"})
 
 
 def linear(u):
@@ -86,7 +88,7 @@ def test_design_reliability_refuses_options_its_method_does_not_use(method, opti
 
 
 def test_design_reliability_passes_form_options_through():
-    r = design_reliability(D, max_evaluations=12)[0]
+    r = design_reliability(D, IND, max_evaluations=12)[0]  # 3 variables: 12 runs are 1.7 iterations
     assert r.evaluations <= 12 and not r.converged and r.status == 2
 
 
@@ -98,11 +100,11 @@ def test_design_reliability_passes_form_options_through():
     (lambda: tip_vibration(D, None, foo=1), "unknown linear model option foo"),
     (lambda: tip_vibration(D, None, fidelity="nonlinear", points_per_period=3),
      "unknown nonlinear model option points_per_period"),
-    (lambda: tip_vibration(D, None, np.array([[np.inf, 0.0, 0.0]])), "must be finite"),
-    (lambda: ManipulatorLimitState(D)(np.array([[0.0, np.nan, 0.0]])), "must be finite"),
+    (lambda: tip_vibration(D, IND, np.array([[np.inf, 0.0, 0.0]])), "must be finite"),
+    (lambda: ManipulatorLimitState(D, IND)(np.array([[0.0, np.nan, 0.0]])), "must be finite"),
     (lambda: ManipulatorLimitState(D, model_options={"foo": 1}), "unknown linear model option foo"),
-    (lambda: ManipulatorLimitState([D, D])(np.zeros((2, 3)), np.array([0.9, 1.9])), "integer design indices"),
-    (lambda: ManipulatorLimitState([D, D])(np.zeros((2, 3)), np.array([True, False])), "integer design indices"),
+    (lambda: ManipulatorLimitState([D, D], IND)(np.zeros((2, 3)), np.array([0.9, 1.9])), "integer design indices"),
+    (lambda: ManipulatorLimitState([D, D], IND)(np.zeros((2, 3)), np.array([True, False])), "integer design indices"),
 ])
 def test_the_model_entry_points_check_their_input(call, match):
     with pytest.raises(ValueError, match=match) as exc:
@@ -136,7 +138,7 @@ def test_tip_vibration_defaults_its_parameters():
 
 
 def test_a_switched_off_input_has_no_importance():
-    P = ManipulatorParameters(uncertainty=Uncertainty(cov_youngs_modulus=0.0))
+    P = ManipulatorParameters(uncertainty=Uncertainty(cov_youngs_modulus=0.0, correlation="independent"))
     ls = ManipulatorLimitState(D, P)
     u = np.random.default_rng(0).standard_normal((4, 3))
     v = u.copy()
@@ -214,7 +216,7 @@ def test_design_reliability_names_form_method():
 
 
 def test_an_empty_call_of_the_limit_state_is_empty():
-    assert ManipulatorLimitState([D, D]).delta(np.empty((0, 3)), []).shape == (0,)
+    assert ManipulatorLimitState([D, D], IND).delta(np.empty((0, 3)), []).shape == (0,)
 
 
 def test_the_limit_states_form_options_reproduce_design_reliability():

@@ -11,7 +11,8 @@ from scipy.stats import norm
 
 from flexrbo_ros.cli.main import main
 
-DESIGN = ["2e-5", "0.002", "0.029"]  # R about 0.14 with the default model
+DESIGN = ["2e-5", "0.002", "0.029"]  # R about 0.10 with the default model (0.14 with independent inputs)
+INDEPENDENT = ["--set", "uncertainty.correlation=independent"]  # D9's three variables
 
 
 def run_json(capsys, *argv):
@@ -58,7 +59,7 @@ def test_overrides_by_set_and_by_params_file_agree_and_act(capsys, tmp_path):
 
 
 def test_field_uncertainty_uses_the_kl_variables(capsys):
-    rec = run_json(capsys, "reliability", "--design", *DESIGN, "--uncertainty", "field")
+    rec = run_json(capsys, "reliability", "--design", *DESIGN, "--uncertainty", "field", *INDEPENDENT)
     assert len(rec["design_point"]) == len(rec["variable_names"]) == 33
     assert rec["variable_names"][-1] == "tip_mass"
 
@@ -71,7 +72,7 @@ def test_text_output_is_readable(capsys):
 
 
 def test_budget_is_reported(capsys):
-    rec = run_json(capsys, "reliability", "--design", *DESIGN, "--max-evaluations", "10")
+    rec = run_json(capsys, "reliability", "--design", *DESIGN, "--max-evaluations", "10", *INDEPENDENT)
     assert rec["converged"] is False and rec["model_evaluations"] <= 10
     assert "budget" in rec["message"]
 

@@ -16,7 +16,7 @@ from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import ManipulatorParameters
 from flexrbo_ros.reliability import ManipulatorLimitState, design_reliability
 
-P = ManipulatorParameters()
+P = ManipulatorParameters().override({"uncertainty.correlation": "independent"})  # D9: u = [u_E, u_rho, u_mp]
 
 #: the paper's Table 2 designs x_d = [I_m1, h, b] and its MCS / FORM reliabilities
 TABLE2 = TABLE2_DESIGNS
@@ -24,7 +24,7 @@ TABLE2 = TABLE2_DESIGNS
 
 def test_limit_state_is_delta_u_minus_delta_row_by_row():
     designs = TABLE2[[0, 2, 8]]
-    ls = ManipulatorLimitState(designs)
+    ls = ManipulatorLimitState(designs, P)
     assert ls.K == 3 and ls.dim == 3 and ls.limit == P.limits.vibration == 0.001
     assert ls.names == ["youngs_modulus", "density", "tip_mass"]
     rng = np.random.default_rng(0)
@@ -40,19 +40,19 @@ def test_limit_state_is_delta_u_minus_delta_row_by_row():
 
 
 def test_field_mode_dimension_follows_d10():
-    ls = ManipulatorLimitState(TABLE2[0], uncertainty="field")
+    ls = ManipulatorLimitState(TABLE2[0], P, uncertainty="field")
     unc, link = P.uncertainty, P.link
     n_fields = link.n_elements if unc.field_domain == "element" else 1
     assert ls.dim == 2 * n_fields * unc.n_kl + 1  # xi_E, xi_rho per field, and m_p
     assert ls.names[-1] == "tip_mass"
     g = ls(np.zeros((2, ls.dim)))
     # zero KL coefficients are the mean fields: the lumped model at its mean point
-    mean = ManipulatorLimitState(TABLE2[0])(np.zeros((1, 3)))[0]
+    mean = ManipulatorLimitState(TABLE2[0], P)(np.zeros((1, 3)))[0]
     np.testing.assert_allclose(g, mean, rtol=1e-6)
 
 
 def test_design_point_in_physical_units():
-    r = design_reliability(TABLE2[8], method="form")[0]
+    r = design_reliability(TABLE2[8], P, method="form")[0]
     assert r.converged, r.message
     np.testing.assert_array_equal(r.design, TABLE2[8])
     assert r.variable_names == ["youngs_modulus", "density", "tip_mass"]
@@ -118,8 +118,8 @@ def test_importance_sampling_agrees_with_mcs(table2):
 
 def test_field_mode_form_agrees_with_mcs():
     design = TABLE2[[1]]  # R about 0.03 with KL fields (field averaging narrows delta)
-    f = design_reliability(design, method="form", uncertainty="field")[0]
-    m = design_reliability(design, method="lhs", samples=3000, uncertainty="field", seed=1)[0]
+    f = design_reliability(design, P, method="form", uncertainty="field")[0]
+    m = design_reliability(design, P, method="lhs", samples=3000, uncertainty="field", seed=1)[0]
     assert 0.01 < m.reliability < 0.99  # not a trivial comparison
     assert f.converged or "not converged" in f.message, f.message
     assert abs(f.reliability - m.reliability) <= 0.03
@@ -131,8 +131,8 @@ def test_nonlinear_fidelity_is_passed_to_the_model():
     # D8: for these slews the nonlinear terms are ~phi_dot^2 / omega_1^2 ~ 1e-5 of the
     # linear ones, so the two fidelities agree closely -- but not to round-off
     u = np.array([[0.0, 0.0, 0.0], [1.0, -0.5, 0.8]])
-    lin = ManipulatorLimitState(TABLE2[1]).delta(u)
-    ls = ManipulatorLimitState(TABLE2[1], fidelity="nonlinear")
+    lin = ManipulatorLimitState(TABLE2[1], P).delta(u)
+    ls = ManipulatorLimitState(TABLE2[1], P, fidelity="nonlinear")
     non = ls.delta(u)
     assert ls.fidelity == "nonlinear" and ls.calls == 1
     np.testing.assert_allclose(non, lin, rtol=0.02)

@@ -12,6 +12,7 @@ import pytest
 from flexrbo_ros.model.dynamics import build_system
 from flexrbo_ros.model.nonlinear_response import integrate
 from flexrbo_ros.model.parameters import Design, ManipulatorParameters
+from flexrbo_ros.model.uncertainty import UncertaintyModel
 from flexrbo_ros.nodes import conversions as cv
 from flexrbo_ros.nodes.sim_core import (MAX_DIVERGED_RUNS, SimulatorCore, SimulatorSettings, link_points, run_draw,
                                         run_grid)
@@ -52,12 +53,13 @@ def test_simulator_random_parameters_are_seeded_per_run():
     core = SimulatorCore(s)
     samples = core.advance(0.35)
     run1 = [x for x in samples if x.run == 1]
-    u1 = run_draw(7, 1, 3)
+    dim = UncertaintyModel(SHORT).dim  # the inputs' standard normal variables
+    u1 = run_draw(7, 1, dim)
     assert np.array_equal(core.run.u, u1)
     ref = integrate(build_system(np.array([s.design.to_array()]), SHORT, u1[None]), dt=1e-3)
     dt = core.run.dt
     assert [x.tip_deflection for x in run1] == [float(ref.u[0, _index(x, dt)]) for x in run1]
-    assert not np.array_equal(run_draw(7, 0, 3), u1)
+    assert not np.array_equal(run_draw(7, 0, dim), u1)
     assert "youngs_modulus=" in core.run.describe()
 
 

@@ -12,6 +12,7 @@ from _nodeutil import SHORT_MANOEUVRE, RosClient, cli_argv, nodes  # noqa: F401 
 from flexrbo_ros.model.dynamics import build_system
 from flexrbo_ros.model.nonlinear_response import integrate
 from flexrbo_ros.model.parameters import ManipulatorParameters
+from flexrbo_ros.model.uncertainty import UncertaintyModel
 from flexrbo_ros.nodes.sim_core import run_draw
 
 DESIGN = np.array([[2e-5, 0.002, 0.028]])
@@ -82,7 +83,7 @@ def test_echoed_tip_deflection_equals_in_process_simulation(ros_env, nodes):
         assert res.success and "run 0" in res.message and "youngs_modulus=" in res.message
         assert c.spin_until(lambda: len(_after_reset(got)) >= 2, 30)
         for k, run in enumerate(_after_reset(got)[:2]):
-            _check_run(run, run_draw(3, k, 3))
+            _check_run(run, run_draw(3, k, UncertaintyModel(PARAMS).dim))
         assert joints and list(joints[-1].name) == ["hub_joint"] and len(joints[-1].effort) == 1
         # the marker is drawn twice as wide as the design's link (b = 0.028 m), in the base frame
         assert markers and markers[-1].scale.x == 2 * DESIGN[0, 2] and markers[-1].header.frame_id == "base_link"
