@@ -1,5 +1,5 @@
-"""Numbers printed in the paper ("Reliability-Based Optimization of Flexible Manipulators";
-../shared/paper/ beside the repository), for comparison and reproduction.
+"""Numbers printed in the paper ("Reliability-Based Optimization of Flexible Manipulators",
+DOI 10.1007/s42417-022-00737-z), for comparison and reproduction.
 
 Only data: the paper's designs and results, SI units. Nothing here is computed.
 """
