@@ -25,6 +25,13 @@ Stamps are ROS time (the node's clock): the time at which the sample's simulated
 is reached at the current ``real_time_factor``. So they follow the clock at any factor
 and across changes of it, and increase strictly; ``time_from_start`` carries the
 simulated time of the run. The hub angle is continuous (never wrapped).
+
+The simulation is paced by the wall clock (``real_time_factor``), its timer too, and the
+stamps are ROS time. With ``use_sim_time`` the ROS time is /clock's: while it does not
+advance (no /clock yet, or /clock stopped) for :data:`CLOCK_STALL` seconds, the
+simulator stops publishing rather than stamp samples with a time no clock of the system
+shows, and says so once, with the reason; when /clock advances again it resumes from
+where it stopped.
 """
 
 from __future__ import annotations
@@ -34,6 +41,8 @@ import time
 from typing import Any
 
 from geometry_msgs.msg import Point
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.time import Duration, Time
@@ -44,55 +53,33 @@ from visualization_msgs.msg import Marker
 
 from flexrbo_interfaces.msg import TipState
 
-from flexrbo_ros.model.parameters import Design, ParameterError
+from flexrbo_ros.model.parameters import Design, ParameterError, validate_designs
+from flexrbo_ros.service.declarations import NAMESPACE, SIMULATOR, SIMULATOR_NODE
 
-from . import conversions as cv
-from .rosutil import NAMESPACE, declare, model_parameters, set_result, spin_node, string_array
+from .rosutil import declare_options, model_parameters, set_result, spin_node
 from .sim_core import SimulatorCore, SimulatorSettings, link_points
 
-NODE_NAME = "simulator"
 JOINT = "hub_joint"
 #: at most this much simulation time is computed per timer tick; beyond it the simulator
 #: falls behind real time (it never tries to catch up by more)
 MAX_LAG = 0.25
+#: [s] of wall-clock time without the ROS time advancing (use_sim_time without /clock)
+#: after which the simulator stops publishing and says why
+CLOCK_STALL = 1.0
+USE_SIM_TIME = ("use the ROS time of /clock for the stamps; the simulation stays paced by the wall clock "
+                "(real_time_factor). While /clock does not advance (none published yet, or it stopped) the "
+                "simulator publishes nothing, says so once and resumes when /clock advances: a sample "
+                "stamped with a time no clock of the system shows would be misplaced by every consumer")
 
 
 class SimulatorNode(Node):
     """See the module docstring."""
 
     def __init__(self, **kwargs: Any):
-        super().__init__(NODE_NAME, namespace=NAMESPACE, **kwargs)
-        s = SimulatorSettings()
-        s.dt = 1e-3  # ~14 steps per period of omega_1 ~ 450 rad/s; delta within 0.05 % of dt = 2.5e-4
-        s.publish_every = 10
-        declare(self, "real_time_factor", 1.0, "simulated seconds per wall-clock second", lo=1e-3, hi=100.0)
-        declare(self, "update_rate", 50.0, "timer rate [Hz] at which the simulation catches up with the "
-                "wall clock", read_only=True, lo=1.0, hi=1000.0)
-        declare(self, "dt", s.dt, "integration step [s] (rounded so that whole steps fill a run)",
-                read_only=True, lo=1e-5, hi=1e-2)
-        declare(self, "publish_every", s.publish_every, "publish a sample every this many steps", lo=1, hi=10**6)
-        declare(self, "repeat", True, "start the next run of the manoeuvre when one ends")
-        declare(self, "random_parameters", False, "draw the uncertain inputs at random for each run (seeded)")
-        declare(self, "seed", 0, "seed of the per-run draws (run k uses [seed, k])", lo=0)
-        declare(self, "uncertainty", "lumped", "model of the drawn inputs: lumped | field",
-                constraints="one of lumped, field")
-        declare(self, "torque_timeout", 0.5, "[s] of simulation time a torque command stays applied", lo=0.0, hi=3600.0)
-        declare(self, "max_torque_command", s.max_torque_command, "[N m] torque commands are clipped to +- this "
-                "(the default manoeuvre's peak torque is about 1 N m)", lo=1e-9, hi=1e6)
-        declare(self, "design.hub_inertia", s.design.hub_inertia, "I_m1 [kg m^2] (applies from the next run)",
-                lo=1e-9, hi=cv.MAX_HUB_INERTIA)
-        declare(self, "design.thickness", s.design.thickness, "h [m] (applies from the next run)", lo=1e-6, hi=1.0)
-        declare(self, "design.width", s.design.width, "b [m] (applies from the next run)", lo=1e-6, hi=1.0)
-        self.frame_id = declare(self, "frame_id", "base_link", "base frame of tip_position and link_marker",
-                                read_only=True)
-        declare(self, "marker_deflection_scale", 1.0, "display magnification of the deflection in link_marker",
-                lo=0.0, hi=1e4)
-        declare(self, "marker_points_per_element", 8, "points per finite element in link_marker",
-                read_only=True, lo=1, hi=100)
-        model_file = declare(self, "model_file", "", "YAML file of model parameters (as --params)", read_only=True)
-        declare(self, "model_overrides", [], "model parameter overrides group.name=value (as --set)",
-                read_only=True)
-        params = model_parameters(model_file, string_array(self, "model_overrides"))
+        super().__init__(SIMULATOR, namespace=NAMESPACE, **kwargs)
+        values = declare_options(self, SIMULATOR_NODE)
+        self.frame_id = values["frame_id"]
+        params = model_parameters(self)
         self.core = SimulatorCore(self._settings(SimulatorSettings(params=params), {}))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
@@ -105,10 +92,17 @@ class SimulatorNode(Node):
         self.create_service(Trigger, "~/start_manoeuvre", self._on_start)
         self.create_service(Trigger, "~/reset", self._on_reset)
 
+        # read-only: switching the time source at run time would silence or move every consumer's stamps
+        self.set_descriptor("use_sim_time", ParameterDescriptor(name="use_sim_time", description=USE_SIM_TIME,
+                                                                type=ParameterType.PARAMETER_BOOL, read_only=True))
         self._anchor(0.0)
         self._last_stamp_ns = -1
         self._last_lag_warning = 0.0
-        self.create_timer(1.0 / self.get_parameter("update_rate").value, self._on_timer)
+        self._clock_seen = (self.get_clock().now().nanoseconds, time.monotonic())  # (ROS time [ns], wall [s])
+        self._paused = False  # waiting for the ROS time to advance (see _clock_advancing)
+        # a steady timer: one on the ROS clock never fires while /clock stands still
+        self.create_timer(1.0 / self.get_parameter("update_rate").value, self._on_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"simulating {self.core.run.describe()}; publishing tip_state, joint_states, "
                                f"link_marker at real-time factor {self.get_parameter('real_time_factor').value:g}")
 
@@ -119,7 +113,7 @@ class SimulatorNode(Node):
     def _settings(self, base: SimulatorSettings, changes: dict[str, Any]) -> SimulatorSettings:
         v = lambda n: self._value(changes, n)  # noqa: E731
         design = [v("design.hub_inertia"), v("design.thickness"), v("design.width")]
-        cv.check_designs(design, base.params, 1)
+        validate_designs([design], base.params)
         out = SimulatorSettings(
             params=base.params, design=Design(*design), dt=v("dt"), publish_every=v("publish_every"),
             repeat=v("repeat"), random_parameters=v("random_parameters"), seed=v("seed"),
@@ -177,7 +171,33 @@ class SimulatorNode(Node):
         self._ros0 = self.get_clock().now()
         self._rtf = self.get_parameter("real_time_factor").value
 
+    def _clock_advancing(self) -> bool:
+        """False while the ROS time has stood still for CLOCK_STALL s of wall time under
+        use_sim_time (said once per stop); on its first advance after that, the pacing
+        and the stamps are anchored anew at the current simulation time."""
+        clock = self.get_clock()
+        now_ns, wall = clock.now().nanoseconds, time.monotonic()
+        if now_ns != self._clock_seen[0]:
+            self._clock_seen = (now_ns, wall)
+            if self._paused:
+                self._paused = False
+                self._anchor(self.core.sim_time)
+                self._last_stamp_ns = min(self._last_stamp_ns, self._ros0.nanoseconds - 1)  # the clock may jump back
+                self.get_logger().info("the ROS time advances again: publishing tip_state, joint_states and "
+                                       "link_marker again")
+            return True
+        if self._paused or not clock.ros_time_is_active or wall - self._clock_seen[1] < CLOCK_STALL:
+            return not self._paused
+        self._paused = True
+        self.get_logger().warning(
+            f"not publishing tip_state, joint_states or link_marker: use_sim_time is true and the ROS time has not "
+            f"advanced for {CLOCK_STALL:g} s (no /clock message yet, or /clock stopped); the stamps are ROS time, so "
+            f"the simulator waits for /clock (publish it, or set use_sim_time false)")
+        return False
+
     def _on_timer(self) -> None:
+        if not self._clock_advancing():
+            return
         rtf = self._rtf
         target = self._sim0 + (time.monotonic() - self._wall0) * rtf
         lag = target - self.core.sim_time

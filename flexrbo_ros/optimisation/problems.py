@@ -43,21 +43,22 @@ from typing import Callable, Mapping
 import numpy as np
 from pymoo.core.problem import Problem
 
+from flexrbo_ros.model.objectives import operational_constraints
 from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, Limits
+from flexrbo_ros.model.quantities import QUANTITY_UNITS
+from flexrbo_ros.options import shown
 
-#: quantity -> (sense, unit, label for plots)
+#: quantity -> (sense, unit, name in words for plots, with the paper's symbol); units as
+#: :data:`~flexrbo_ros.model.quantities.QUANTITY_UNITS`, R_f is [-]
 QUANTITIES: dict[str, tuple[str, str, str]] = {
-    "actuator_power": ("min", "W", "Pot [W]"),
-    "mass": ("min", "kg", "m [kg]"),
-    "sigma_omega1": ("min", "rad/s", r"$\sigma_{\omega_1}$ [rad/s]"),
-    "reliability": ("max", "-", r"$R_f$ [-]"),
-    "static_tip_deflection": ("min", "m", r"$y_t$ [m]"),
-    "omega1": ("max", "rad/s", r"$\omega_1$ [rad/s]"),
-}
+    q: (sense, QUANTITY_UNITS.get(q, "-"), label)
+    for q, sense, label in (("actuator_power", "min", "actuator power Pot"), ("mass", "min", "mass m"),
+                            ("sigma_omega1", "min", r"standard deviation of $\omega_1$, $\sigma_{\omega_1}$"),
+                            ("reliability", "max", r"reliability $R_f$"),
+                            ("static_tip_deflection", "min", r"static tip deflection $y_t$"),
+                            ("omega1", "max", r"first natural frequency $\omega_1$"))}
 #: every quantity a result reports per solution (the columns of solutions.csv), in this order
 REPORTED = ("mass", "actuator_power", "sigma_omega1", "reliability", "static_tip_deflection", "omega1")
-#: the paper's minimum reliabilities R(l) (Table 4)
-PAPER_MIN_RELIABILITIES = (0.0, 0.33, 0.66, 1.0)
 
 Evaluator = Callable[[np.ndarray], Mapping[str, np.ndarray]]
 
@@ -185,7 +186,7 @@ def problem_spec(name: str, min_reliability: float | None = None) -> ProblemSpec
     if spec is None and key.lower() in by_letter:
         spec = by_letter[key.lower()]
     if spec is None:
-        raise ProblemError(f"unknown problem {name!r}; expected one of {', '.join(TABLE3)}")
+        raise ProblemError(f"unknown problem {shown(name)}; expected one of {', '.join(TABLE3)}")
     return spec if min_reliability is None else spec.with_min_reliability(min_reliability)
 
 
@@ -221,8 +222,7 @@ def constraint_values(spec: ProblemSpec, q: Mapping[str, np.ndarray], limits: Li
     """Raw constraint values (feasible when <= 0): h1 [m], h2 [rad/s], reliability [-]."""
     out = {}
     if spec.operational_constraints:
-        out["h1"] = q["static_tip_deflection"] - limits.static_deflection
-        out["h2"] = limits.min_frequency - q["omega1"]
+        out["h1"], out["h2"] = operational_constraints(q["static_tip_deflection"], q["omega1"], limits)
     if spec.reliability_constraint:
         if "reliability" in q:
             out["reliability"] = spec.min_reliability - q["reliability"]

@@ -36,9 +36,9 @@ from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import (CORRELATIONS, DESIGN_LOWER, DESIGN_UPPER, DRIVES, HUB_FREQUENCIES, WINDOWS,
                                           ManipulatorParameters, resolve_params)
 from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
-from flexrbo_ros.optimisation.evaluation import EvaluationSettings, InProcessEvaluator, full_evaluator
-from flexrbo_ros.optimisation.problems import problem_spec
-from flexrbo_ros.paper_tables import FIG4_OMEGA, TABLE2, TABLE2_DESIGNS, TABLE4
+from flexrbo_ros.optimisation.evaluation import InProcessEvaluator
+from flexrbo_ros.optimisation.problems import REPORTED, problem_spec
+from flexrbo_ros.report.paper_values import OMEGA, TABLE2, TABLE2_DESIGNS, TABLE4
 from flexrbo_ros.model.uncertainty import UncertaintyModel, standard_normal_samples
 from flexrbo_ros.reliability.limit_state import design_reliability
 
@@ -341,7 +341,8 @@ def table4(params: ManipulatorParameters, *, population: int = 20, generations: 
         spec = problem_spec(problem, bound)
         res = optimise(spec, params=params, settings=settings,
                        evaluator=CheckedEvaluator(InProcessEvaluator(spec, params)),
-                       final_evaluator=CheckedEvaluator(full_evaluator(spec, params, EvaluationSettings())))
+                       final_evaluator=CheckedEvaluator(InProcessEvaluator(spec, params, quantities=REPORTED,
+                                                                           skip_infeasible_reliability=False)))
         sol = res.solutions[0]
         designs.append(sol["design"])
         values.append(sol[objective_of(problem)])
@@ -372,7 +373,7 @@ class ReadingResult:
     @property
     def fig4_distance(self) -> float:
         """Mean |omega_i / paper - 1|, i = 1, 2."""
-        return relative_error(self.omega, FIG4_OMEGA)
+        return relative_error(self.omega, OMEGA)
 
     @property
     def distances(self) -> dict[str, float]:
@@ -499,7 +500,7 @@ def render_fig4(study: Study) -> str:
     seen: dict[str, ReadingResult] = {}
     for r in study.results:
         seen.setdefault(r.reading.hub, r)
-    rows = [[f"paper", f"{FIG4_OMEGA[0]:.2f}", f"{FIG4_OMEGA[1]:.2f}", f"{FIG4_OMEGA[1] / FIG4_OMEGA[0]:.2f}", ""]]
+    rows = [[f"paper", f"{OMEGA[0]:.2f}", f"{OMEGA[1]:.2f}", f"{OMEGA[1] / OMEGA[0]:.2f}", ""]]
     rows += [[f"{hub} hub", f"{r.omega[0]:.2f}", f"{r.omega[1]:.2f}", f"{r.omega[1] / r.omega[0]:.2f}",
               f"{r.fig4_distance:.3f}"] for hub, r in seen.items()]
     return _table(["Table 5's design", "omega_1 [rad/s]", "omega_2 [rad/s]", "ratio", "mean rel. err."], rows)

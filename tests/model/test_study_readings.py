@@ -7,7 +7,7 @@ from scipy.stats import norm
 
 from flexrbo_ros.model.dynamics import tip_vibration
 from flexrbo_ros.model.parameters import ManipulatorParameters
-from flexrbo_ros.paper_tables import TABLE2_DESIGNS
+from flexrbo_ros.report.paper_values import TABLE2_DESIGNS
 from flexrbo_ros.study import readings as st
 
 
