@@ -15,7 +15,7 @@ from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, Manipulator
 from flexrbo_ros.model.uncertainty import UncertaintyModel
 from flexrbo_ros.report.paper_values import TABLE2_DESIGNS
 
-P = ManipulatorParameters()
+P = ManipulatorParameters().override({"uncertainty.correlation": "independent"})  # u = [u_E, u_rho, u_mp]
 WINDOW = mv.window(P.manoeuvre)
 
 

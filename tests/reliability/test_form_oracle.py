@@ -19,7 +19,7 @@ import itertools
 import numpy as np
 import pytest
 
-from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER
+from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, ManipulatorParameters
 from flexrbo_ros.report.paper_values import TABLE2_DESIGNS
 from flexrbo_ros.reliability import ManipulatorLimitState, form, form_batch
 
@@ -276,6 +276,8 @@ def test_the_manipulator_limit_state(designs, extra):
 
 
 def test_the_manipulator_with_random_fields():
-    ls = ManipulatorLimitState(TABLE2_DESIGNS[[1, 4, 8]], uncertainty="field")
+    # independent E and rho fields and m_p: the 33 variables of D10
+    independent = ManipulatorParameters().override({"uncertainty.correlation": "independent"})
+    ls = ManipulatorLimitState(TABLE2_DESIGNS[[1, 4, 8]], independent, uncertainty="field")
     assert ls.dim == 33
     compare(ls, ls.K, ls.dim, **ls.form_options)
