@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import functools
 import inspect
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -52,6 +53,86 @@ def linear_response(system: System, md: Modes | None = None) -> LinearResponse:
     md = md or modes(system.matrices, "free")
     zeta = modal_damping_ratios(md.omega, system.params.damping)
     return LinearResponse(md, zeta, mv.segments(system.params.manoeuvre), system.torque_scale, system.matrices.mesh.tip_index)
+
+
+def window_peak(response, params: ManipulatorParameters, **options) -> np.ndarray:
+    """delta = max |u_tip(t)| [m] over the D8 window of ``params.manoeuvre``, (N,), of a
+    linear or nonlinear response (``options``: its peak search's)."""
+    t0, t1 = mv.window(params.manoeuvre)
+    return response.peak_abs_tip(t0, t1, **options)[0]
+
+
+def _take(obj, rows: np.ndarray, n: int):
+    """A frozen dataclass of per-sample arrays (leading axis ``n``) restricted to ``rows``."""
+    return replace(obj, **{k: v[rows] for k, v in vars(obj).items() if isinstance(v, np.ndarray) and v.shape[:1] == (n,)})
+
+
+class MeanSystem:
+    """The mean-point system of K designs (u = 0: the nominal inputs), built once and shared:
+    its matrices (:func:`build_system`), free-hub modes, linear response, and the natural
+    frequencies of either hub. Table 1's nominal quantities (omega_1, Pot, delta at the
+    mean) and the limit state's ``g(0)`` read it instead of building it again; each is the
+    same bits as when computed on its own, because every row of the model is independent
+    of the other rows of its call. Parts are built on first use.
+
+    With the lumped inputs (D9), ``u = 0`` gives these exact properties, so ``delta`` of
+    :meth:`vibration` equals :func:`tip_vibration` at ``u = 0`` bit for bit; with the
+    KL fields (D10) the properties at ``u = 0`` are computed another way (not the same
+    bits), so the limit state shares the mean point only with the lumped inputs."""
+
+    def __init__(self, designs, params: ManipulatorParameters):
+        self.params = resolve_params(params)
+        self.designs = validate_designs(designs, self.params)
+
+    @classmethod
+    def of(cls, designs, params: ManipulatorParameters | None, mean: "MeanSystem | None" = None) -> "MeanSystem":
+        """``mean`` when it is the mean system of exactly these designs and parameters
+        (ValueError otherwise), else a new one."""
+        if mean is None:
+            return cls(designs, params)
+        if resolve_params(params) != mean.params or not np.array_equal(validate_designs(designs, mean.params), mean.designs):
+            raise ValueError("the mean system given is not that of these designs and parameters")
+        return mean
+
+    @property
+    def K(self) -> int:
+        return int(self.designs.shape[0])
+
+    @cached_property
+    def system(self) -> System:
+        return build_system(self.designs, self.params)
+
+    @cached_property
+    def free_modes(self) -> Modes:
+        return modes(self.system.matrices, "free")
+
+    @cached_property
+    def response(self) -> LinearResponse:
+        return linear_response(self.system, self.free_modes)
+
+    def frequencies(self, hub: str | None = None) -> np.ndarray:
+        """The non-zero natural frequencies [rad/s], (K, modes), with the hub ``hub``
+        ("free" or "clamped"; default ``params.hub.frequencies``) (D4)."""
+        hub = self.params.hub.frequencies if hub is None else hub
+        return (self.free_modes if hub == "free" else modes(self.system.matrices, hub)).omega_elastic
+
+    def vibration(self, **options) -> np.ndarray:
+        """delta [m] at the mean inputs (D8), (K,): the peak search (``options``)."""
+        return window_peak(self.response, self.params, **options)
+
+    def take(self, rows) -> "MeanSystem":
+        """The mean system of the designs ``rows`` (indices), from the parts built so far."""
+        rows = np.asarray(rows, dtype=int)
+        if rows.shape == (self.K,) and np.array_equal(rows, np.arange(self.K)):
+            return self
+        out = MeanSystem.__new__(MeanSystem)
+        out.params, out.designs = self.params, self.designs[rows]
+        if "system" in vars(self):
+            sysm = self.system
+            out.system = System(_take(sysm.matrices, rows, self.K), _take(sysm.properties, rows, self.K), self.params)
+        if "free_modes" in vars(self):
+            out.free_modes = _take(self.free_modes, rows, self.K)
+        return out
 
 
 def _check_fidelity(fidelity: str) -> None:
@@ -115,21 +196,20 @@ def tip_vibration(
     N = designs.shape[0] if u is None else max(designs.shape[0], np.shape(u)[0])
     designs = np.broadcast_to(designs, (N, 3))
     u = None if u is None else np.asarray(u)
-    t0, t1 = mv.window(params.manoeuvre)
     out = np.empty(N)
     if fidelity == "nonlinear":
         from .nonlinear_response import integrate
 
         def run(sl: slice) -> None:
             sysm = build_system(designs[sl], params, None if u is None else u[sl], uncertainty)
-            out[sl] = integrate(sysm, **options).peak_abs_tip(t0, t1)[0]
+            out[sl] = window_peak(integrate(sysm, **options), params)
 
         parallel.run_blocks(run, parallel.blocks(N, threads, min(chunk, NONLINEAR_CHUNK)), threads)
         return out
 
     def run(sl: slice) -> None:  # noqa: F811 - the linear model's block
-        sysm = build_system(designs[sl], params, None if u is None else u[sl], uncertainty)
-        out[sl] = linear_response(sysm).peak_abs_tip(t0, t1, **options)[0]
+        out[sl] = window_peak(linear_response(build_system(designs[sl], params, None if u is None else u[sl], uncertainty)),
+                              params, **options)
 
     parallel.run_blocks(run, parallel.blocks(N, threads, chunk), threads)
     return out

@@ -22,7 +22,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from . import manoeuvre as mv
-from .dynamics import build_system, linear_response
+from .dynamics import MeanSystem, build_system
 from .modal import modes
 from .quantities import QUANTITY_UNITS  # noqa: F401 - Table 1, with the quantities
 from .parameters import ManipulatorParameters, ParameterError, resolve_params, validate_designs, within_bounds
@@ -98,15 +98,14 @@ def natural_frequencies(designs, params: ManipulatorParameters | None = None, u=
     return md.omega_elastic[:, :n]
 
 
-def actuator_power(designs, params: ManipulatorParameters | None = None, system=None, response=None) -> np.ndarray:
-    """f1: ``max_t tau(t) phi_dot(t)`` [W] over the slew, nominal linear model, (K,)."""
-    params = resolve_params(params)
-    system = system or build_system(validate_designs(designs, params), params)
-    response = response or linear_response(system)
-    man = params.manoeuvre
+def actuator_power(designs, params: ManipulatorParameters | None = None, mean: MeanSystem | None = None) -> np.ndarray:
+    """f1: ``max_t tau(t) phi_dot(t)`` [W] over the slew, nominal linear model, (K,);
+    ``mean``: the designs' mean-point system when it is built already."""
+    mean = MeanSystem.of(designs, params, mean)
+    man = mean.params.manoeuvre
     t = np.linspace(0.0, man.duration, POWER_POINTS)
-    tau = mv.torque(man, t, system.torque_scale)
-    return np.max(tau * response.hub_rate(t), axis=1)
+    tau = mv.torque(man, t, mean.system.torque_scale)
+    return np.max(tau * mean.response.hub_rate(t), axis=1)
 
 
 def sigma_omega1(
@@ -159,6 +158,7 @@ def evaluate(
     seed: int = 0,
     uncertainty: str = "lumped",
     sigma_method: str = "samples",
+    mean: MeanSystem | None = None,
 ) -> Objectives:
     """Every Table 1 quantity (but the reliability) of K designs in one batch.
 
@@ -176,6 +176,9 @@ def evaluate(
     sigma_method
         ``"samples"`` (the paper's sample standard deviation) or ``"first-order"``
         (``|grad_u omega_1|`` at the mean, cheap).
+    mean
+        The designs' :class:`~flexrbo_ros.model.dynamics.MeanSystem`, to share with the
+        reliability analysis (default: built here).
 
     Returns
     -------
@@ -190,22 +193,19 @@ def evaluate(
     """
     params = resolve_params(params)
     x = validate_designs(designs, params)
-    system = build_system(x, params)
-    md = modes(system.matrices, "free")
-    response = linear_response(system, md)
-    w = md.omega_elastic if params.hub.frequencies == "free" else modes(system.matrices, "clamped").omega_elastic
-    t0, t1 = mv.window(params.manoeuvre)
+    mean = MeanSystem.of(x, params, mean)
+    w = mean.frequencies()
     y_t = static_tip_deflection(x, params)
     h1, h2 = operational_constraints(y_t, w[:, 0], params.limits)
     return Objectives(
         designs=x,
         mass=mass(x, params),
-        actuator_power=actuator_power(x, params, system, response),
+        actuator_power=actuator_power(x, params, mean),
         sigma_omega1=sigma_omega1(x, params, n_samples=sigma_samples, seed=seed, uncertainty=uncertainty, method=sigma_method),
         static_tip_deflection=y_t,
         omega1=w[:, 0].copy(),
         omega2=w[:, 1].copy(),
-        residual_vibration=response.peak_abs_tip(t0, t1)[0],
+        residual_vibration=mean.vibration(),
         h1=h1,
         h2=h2,
         feasible=(h1 <= 0) & (h2 <= 0),

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from flexrbo_ros.model.dynamics import FIDELITIES, check_model_options, tip_vibration
+from flexrbo_ros.model.dynamics import FIDELITIES, MeanSystem, check_model_options, tip_vibration
 from flexrbo_ros.reliability.methods import DEFAULT_SAMPLES, METHODS, SAMPLING_METHODS
 from flexrbo_ros.model.parameters import ManipulatorParameters, validate_designs
 from flexrbo_ros.model.uncertainty import UNCERTAINTY_MODES, UncertaintyModel
@@ -66,6 +66,11 @@ class ManipulatorLimitState:
         ``"linear"`` (exact modal response) or ``"nonlinear"`` (Eq. 9 integrated).
     model_options
         Passed to :func:`tip_vibration` (peak search or integrator settings).
+    mean
+        The designs' :class:`~flexrbo_ros.model.dynamics.MeanSystem` (built already for
+        the Table 1 quantities): with the linear model and the lumped inputs, rows at
+        ``u = 0`` take ``delta`` from it (the same bits) instead of building their system
+        again; otherwise it is not used.
 
     Calling ``ls(u, k_index)`` with ``u`` ``(N, dim)`` and ``k_index`` ``(N,)`` returns
     the ``(N,)`` values of ``G`` for row n of ``u`` at design ``k_index[n]`` in ONE model
@@ -76,7 +81,7 @@ class ManipulatorLimitState:
 
     def __init__(self, designs, params: ManipulatorParameters | None = None, *,
                  uncertainty: str = "lumped", fidelity: str = "linear",
-                 model_options: Mapping[str, Any] | None = None):
+                 model_options: Mapping[str, Any] | None = None, mean: MeanSystem | None = None):
         if uncertainty not in UNCERTAINTY_MODES:
             raise ValueError(f"uncertainty must be one of {UNCERTAINTY_MODES}, got {uncertainty!r}")
         if fidelity not in FIDELITIES:
@@ -90,6 +95,8 @@ class ManipulatorLimitState:
         self.model_options = dict(model_options or {})
         check_model_options(fidelity, self.model_options)
         self.model = UncertaintyModel(self.params, uncertainty)
+        shared = mean is not None and fidelity == "linear" and uncertainty == "lumped"  # see MeanSystem
+        self.mean = MeanSystem.of(self.designs, self.params, mean) if shared else None
         self.limit = float(self.params.limits.vibration)
         self.evaluations = 0
         self.calls = 0
@@ -133,10 +140,21 @@ class ManipulatorLimitState:
         self.evaluations += len(u)
         t = time.perf_counter()
         try:
-            return tip_vibration(self.designs[k_index], self.params, u, uncertainty=self.uncertainty,
-                                 fidelity=self.fidelity, **self.model_options)
+            return self._model(u, k_index)
         finally:
             self.model_seconds += time.perf_counter() - t
+
+    def _model(self, u: np.ndarray, k_index: np.ndarray) -> np.ndarray:
+        """delta of the rows: those at ``u = 0`` from the shared mean system, if any."""
+        at_mean = np.zeros(len(u), bool) if self.mean is None else ~u.any(axis=1)
+        out = np.empty(len(u))
+        if at_mean.any():
+            out[at_mean] = self.mean.take(k_index[at_mean]).vibration(**self.model_options)
+        rest = ~at_mean
+        if rest.any():
+            out[rest] = tip_vibration(self.designs[k_index[rest]], self.params, u[rest], uncertainty=self.uncertainty,
+                                      fidelity=self.fidelity, **self.model_options)
+        return out
 
     def __call__(self, u, k_index=None) -> np.ndarray:
         return self.limit - self.delta(u, k_index)
@@ -182,6 +200,7 @@ def design_reliability(
     max_cov: float = DEFAULT_MAX_COV,
     model_options: Mapping[str, Any] | None = None,
     limit_state: ManipulatorLimitState | None = None,
+    mean: MeanSystem | None = None,
     **form_options,
 ) -> list[Result]:
     """Reliability ``R_f = P(G >= 0)`` of K designs (paper Eqs. 26-27, D8), batched.
@@ -212,6 +231,9 @@ def design_reliability(
     limit_state
         Use this limit-state object (e.g. to read its model-run counters) instead of
         building one from ``designs`` and the model settings.
+    mean
+        The designs' mean-point system, shared with the Table 1 quantities (see
+        :class:`ManipulatorLimitState`); it changes no value.
     form_options
         Options of :func:`flexrbo_ros.reliability.form` (``max_evaluations``, ``tol``,
         ``fd_step``, ``method="hlrf"`` via ``form_method``, ``multistart``, ...);
@@ -228,7 +250,7 @@ def design_reliability(
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     ls = limit_state if limit_state is not None else ManipulatorLimitState(
-        designs, params, uncertainty=uncertainty, fidelity=fidelity, model_options=model_options)
+        designs, params, uncertainty=uncertainty, fidelity=fidelity, model_options=model_options, mean=mean)
     if method == "form" and samples is not None:
         raise ValueError("samples is only used by the sampling methods (mcs, lhs, is), not by form")
     if method != "form":
