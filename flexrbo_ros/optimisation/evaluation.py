@@ -9,18 +9,27 @@ services. Everything returned is a deterministic function of the design (fixed s
 common random numbers for every design), which is what makes a resumed run equal an
 uninterrupted one, and a run over ROS equal a run in process.
 
+No work is done twice: :func:`evaluate_population` builds each design's mean-point system
+once (:class:`~flexrbo_ros.model.dynamics.MeanSystem`) for its Table 1 quantities and the
+``g(0)`` of its reliability analysis, and answers a design it has already computed in
+this process (same bits, same parameters and settings) from :data:`DESIGN_CACHE`. Both
+give the same bits as computing afresh, because a design's answer never depends on the
+other designs of its call.
+
 :func:`reliability` is the ONE place the optimisation calls the reliability library.
 """
 
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Iterable, Mapping
 
 import numpy as np
 
 from flexrbo_ros.model import objectives as obj
+from flexrbo_ros.model.dynamics import MeanSystem
 from flexrbo_ros.model.parameters import Limits, ManipulatorParameters, validate_designs
 
 from .problems import REPORTED, ProblemSpec
@@ -28,17 +37,76 @@ from .settings import EVALUATION_OPTIONS, EvaluationSettings  # noqa: F401 - how
 
 #: the (K,) arrays of one reliability analysis per design
 RELIABILITY_KEYS = ("reliability", "beta", "reliability_evaluations", "reliability_converged")
+#: what a type II problem needs of every design to leave out the reliability of those
+#: that violate h1 or h2 (:func:`violates_operational_constraints`)
+OPERATIONAL_INPUTS = ("static_tip_deflection", "omega1")
+#: designs :data:`DESIGN_CACHE` keeps (about 1 kB each: 20 MB)
+CACHE_DESIGNS = 20_000
 
 
-def reliability(X: np.ndarray, params: ManipulatorParameters, settings: EvaluationSettings) -> dict[str, np.ndarray]:
+class DesignCache:
+    """Answers already computed in this process, per design: each quantity's value and,
+    for the reliability, the values of :data:`RELIABILITY_KEYS`.
+
+    Keyed by the exact bits of the design and by the model parameters and evaluation
+    settings (frozen dataclasses, compared in full: everything that changes an answer);
+    at most ``designs`` designs, the least recently used dropped first. ``hits`` /
+    ``misses`` count designs looked up for a quantity, ``runs_saved`` the model runs of
+    the reliability analyses answered here."""
+
+    def __init__(self, designs: int = CACHE_DESIGNS):
+        self.designs = designs
+        self._scopes: dict[tuple, int] = {}  # (parameters, settings) -> a short id
+        self._store: OrderedDict[tuple[int, bytes], dict] = OrderedDict()
+        self.hits = self.misses = self.runs_saved = 0
+
+    def entries(self, X: np.ndarray, params: ManipulatorParameters, settings: EvaluationSettings) -> list[dict]:
+        """One dict per row of X (validated designs), shared with the cache: what is known
+        of that design; a new design gets an empty one (filled by the caller)."""
+        if len(self._scopes) >= self.designs:  # a server asked with ever new settings
+            self._scopes.clear()
+            self._store.clear()
+        scope = self._scopes.setdefault((params, settings), len(self._scopes))
+        out = []
+        for x in X:
+            key = (scope, x.tobytes())
+            entry = self._store.pop(key, None)
+            self._store[key] = entry = {} if entry is None else entry
+            out.append(entry)
+        while len(self._store) > self.designs:
+            self._store.popitem(last=False)
+        return out
+
+    def missing(self, entries: list[dict], names: Iterable[str]) -> np.ndarray:
+        """Indices of the entries that lack one of ``names``; counts the hits and misses."""
+        names = list(names)
+        miss = np.array([any(n not in e for n in names) for e in entries], bool)
+        if names:
+            self.misses += int(miss.sum())
+            self.hits += int((~miss).sum())
+        return np.flatnonzero(miss)
+
+    def clear(self) -> None:
+        self._scopes.clear()
+        self._store.clear()
+        self.hits = self.misses = self.runs_saved = 0
+
+
+#: the process's cache of answers (each process, e.g. each reliability worker, has its own)
+DESIGN_CACHE = DesignCache()
+
+
+def reliability(X: np.ndarray, params: ManipulatorParameters, settings: EvaluationSettings, *,
+                mean: MeanSystem | None = None) -> dict[str, np.ndarray]:
     """R_f of K designs (K, 3) in one batched call of the reliability library: the (K,)
-    arrays of :data:`RELIABILITY_KEYS` (``reliability_evaluations``: model runs)."""
+    arrays of :data:`RELIABILITY_KEYS` (``reliability_evaluations``: model runs).
+    ``mean``: the designs' mean-point system."""
     from flexrbo_ros.reliability.limit_state import design_reliability
 
     if len(X) == 0:
         return {k: np.empty(0) for k in RELIABILITY_KEYS}
     res = design_reliability(X, params, method=settings.method, samples=settings.samples, seed=settings.seed,
-                             fidelity=settings.fidelity, uncertainty=settings.uncertainty)
+                             fidelity=settings.fidelity, uncertainty=settings.uncertainty, mean=mean)
     return {
         "reliability": np.array([float(r.reliability) for r in res]),
         "beta": np.array([float(r.beta) for r in res]),
@@ -47,21 +115,46 @@ def reliability(X: np.ndarray, params: ManipulatorParameters, settings: Evaluati
     }
 
 
-def _nominal(X, want, params: ManipulatorParameters, settings: EvaluationSettings) -> dict[str, np.ndarray]:
-    """The cheap Table 1 quantities of ``want`` (everything but the reliability)."""
+def _nominal(X, want, params: ManipulatorParameters, settings: EvaluationSettings,
+             mean: MeanSystem) -> dict[str, np.ndarray]:
+    """The cheap Table 1 quantities of ``want`` (everything but the reliability); ``mean``
+    the designs' mean-point system."""
     out: dict[str, np.ndarray] = {}
     if "mass" in want:
         out["mass"] = obj.mass(X, params)
     if "static_tip_deflection" in want:
         out["static_tip_deflection"] = obj.static_tip_deflection(X, params)
     if "omega1" in want:
-        out["omega1"] = obj.natural_frequencies(X, params, n=1)[:, 0].copy()
+        out["omega1"] = mean.frequencies()[:, 0].copy()
     if "actuator_power" in want:
-        out["actuator_power"] = obj.actuator_power(X, params)
+        out["actuator_power"] = obj.actuator_power(X, params, mean)
     if "sigma_omega1" in want:
         out["sigma_omega1"] = obj.sigma_omega1(
-            X, params, n_samples=settings.sigma_samples, seed=settings.sigma_seed, uncertainty=settings.uncertainty)
+            X, params, n_samples=settings.sigma_samples, seed=settings.sigma_seed,
+            uncertainty=settings.uncertainty)
     return out
+
+def violates_operational_constraints(values: Mapping[str, np.ndarray], limits: Limits) -> np.ndarray:
+    """(K,) bool: designs with h1 > 0 or h2 > 0, from their static tip deflection and
+    omega_1: the designs whose reliability a type II problem may leave out."""
+    h1, h2 = obj.operational_constraints(values["static_tip_deflection"], values["omega1"], limits)
+    return (h1 > 0) | (h2 > 0)
+
+
+def _column(entries: list[dict], name: str) -> np.ndarray:
+    return np.array([e[name] for e in entries], dtype=float)
+
+
+def _reliability_rows(X, entries, todo, params, settings, mean: MeanSystem, cache: DesignCache) -> None:
+    """Fill the reliability of the designs ``todo`` (indices) into their entries: from
+    the cache, else computed in one call."""
+    rows = todo[cache.missing([entries[k] for k in todo], ["reliability"])]
+    cache.runs_saved += int(sum(entries[k]["reliability_evaluations"] for k in np.setdiff1d(todo, rows)))
+    if not len(rows):
+        return
+    vals = reliability(X[rows], params, settings, mean=mean.take(rows))
+    for i, k in enumerate(rows):
+        entries[k].update({name: float(v[i]) for name, v in vals.items()})
 
 
 def evaluate_population(
@@ -71,40 +164,50 @@ def evaluate_population(
     settings: EvaluationSettings,
     *,
     skip_reliability: np.ndarray | None = None,
+    skip_infeasible_reliability: bool = False,
     timings: dict | None = None,
+    mean: MeanSystem | None = None,
+    cache: DesignCache | None = None,
 ) -> dict[str, np.ndarray]:
     """The named quantities (natural signs, SI) of designs X (K, 3), computing only those.
 
-    ``skip_reliability`` (K,) bool: designs whose R_f is not computed (reported as NaN).
-    ``timings`` (optional dict) accumulates ``model_s`` and ``reliability_s``."""
+    ``skip_reliability`` (K,) bool: designs whose R_f is not computed (reported as NaN,
+    with 0 model runs). ``skip_infeasible_reliability``: also return static_tip_deflection
+    and omega1, and skip the designs that :func:`violates_operational_constraints`.
+    ``timings`` (optional dict) accumulates ``model_s`` and ``reliability_s``. ``mean``:
+    the designs' mean-point system if built already; ``cache`` (default
+    :data:`DESIGN_CACHE`) answers designs computed before."""
     X = validate_designs(X, params)
     want = list(dict.fromkeys(quantities))
     unknown = [q for q in want if q not in REPORTED]
     if unknown:
         raise ValueError(f"unknown quantities {unknown}; expected some of {REPORTED}")
+    cache = DESIGN_CACHE if cache is None else cache
+    mean = MeanSystem.of(X, params, mean)
     t0 = time.perf_counter()
-    out = _nominal(X, want, params, settings)
+    entries = cache.entries(X, params, settings)
+    nominal = [q for q in want if q != "reliability"]
+    if skip_infeasible_reliability and "reliability" in want:
+        nominal += [q for q in OPERATIONAL_INPUTS if q not in nominal]
+    rows = cache.missing(entries, nominal)
+    if len(rows):
+        for name, v in _nominal(X[rows], nominal, params, settings, mean.take(rows)).items():
+            for i, k in enumerate(rows):
+                entries[k][name] = float(v[i])
+    out = {q: _column(entries, q) for q in nominal}
     t1 = time.perf_counter()
     if "reliability" in want:
-        K = len(X)
-        todo = np.ones(K, bool) if skip_reliability is None else ~np.asarray(skip_reliability, bool)
-        rel = {k: np.full(K, np.nan) for k in RELIABILITY_KEYS}
-        if todo.any():
-            for k, v in reliability(X[todo], params, settings).items():
-                rel[k][todo] = v
-        rel["reliability_evaluations"][~todo] = 0.0
-        out.update(rel)
+        todo = np.ones(len(X), bool) if skip_reliability is None else ~np.asarray(skip_reliability, bool)
+        if skip_infeasible_reliability:
+            todo &= ~violates_operational_constraints(out, params.limits)
+        _reliability_rows(X, entries, np.flatnonzero(todo), params, settings, mean, cache)
+        for name in RELIABILITY_KEYS:
+            out[name] = np.array([e[name] if ok else np.nan for e, ok in zip(entries, todo)], dtype=float)
+        out["reliability_evaluations"][~todo] = 0.0
     if timings is not None:
         timings["model_s"] = timings.get("model_s", 0.0) + (t1 - t0)
         timings["reliability_s"] = timings.get("reliability_s", 0.0) + (time.perf_counter() - t1)
     return out
-
-
-def violates_operational_constraints(values: Mapping[str, np.ndarray], limits: Limits) -> np.ndarray:
-    """(K,) bool: designs with h1 > 0 or h2 > 0, from their static tip deflection and
-    omega_1: the designs whose reliability a type II problem may leave out."""
-    h1, h2 = obj.operational_constraints(values["static_tip_deflection"], values["omega1"], limits)
-    return (h1 > 0) | (h2 > 0)
 
 
 @dataclass
@@ -122,7 +225,9 @@ class PopulationEvaluator:
     tournament compares violations whenever one side is infeasible). It is not done when
     R_f enters a constraint, because then it is part of the violation.
 
-    ``model_runs`` counts the limit-state evaluations of the reliability analyses.
+    ``model_runs`` counts the limit-state evaluations of the reliability analyses (an
+    answer from the cache counts the runs it took when it was computed, so the count is
+    a function of the designs alone).
     """
 
     spec: ProblemSpec
@@ -169,11 +274,5 @@ class InProcessEvaluator(PopulationEvaluator):
     timings: dict = field(default_factory=dict)
 
     def compute(self, X: np.ndarray, want: tuple[str, ...], skip: bool) -> dict[str, np.ndarray]:
-        if not skip:
-            return evaluate_population(X, want, self.params, self.settings, timings=self.timings)
-        first = evaluate_population(X, [q for q in want if q != "reliability"] + ["static_tip_deflection", "omega1"],
-                                    self.params, self.settings, timings=self.timings)
-        mask = violates_operational_constraints(first, self.params.limits)
-        rest = evaluate_population(X, ["reliability"], self.params, self.settings, skip_reliability=mask,
+        return evaluate_population(X, want, self.params, self.settings, skip_infeasible_reliability=skip,
                                    timings=self.timings)
-        return {**first, **rest}

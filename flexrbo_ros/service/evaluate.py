@@ -14,8 +14,9 @@ import time
 from typing import Any
 
 from flexrbo_ros.model import objectives as objectives_lib
+from flexrbo_ros.model.dynamics import MeanSystem
 from flexrbo_ros.model.parameters import ManipulatorParameters
-from flexrbo_ros.optimisation.evaluation import (EvaluationSettings, evaluate_population,
+from flexrbo_ros.optimisation.evaluation import (OPERATIONAL_INPUTS, EvaluationSettings, evaluate_population,
                                                  violates_operational_constraints)
 from flexrbo_ros.reliability.limit_state import design_reliability
 
@@ -63,25 +64,30 @@ def evaluate_designs(query: DesignsQuery, params: ManipulatorParameters) -> list
     ``flexrbo evaluate`` prints); a request for some of them is :func:`evaluate_population`
     (what the in-process optimiser's evaluator calls), and the reliability is always the
     latter's, with ``skip_infeasible_reliability`` skipping exactly the designs the
-    in-process evaluator skips. Seeds are common to all designs, so splitting a population
-    among servers changes no value.
+    in-process evaluator skips. Both share the designs' mean-point system and this
+    process's cache of answers, as in process. Seeds are common to all designs, so
+    splitting a population among servers changes no value.
     """
     X = query.designs
     settings = evaluation_settings(query)
     need = set(query.quantities)
-    if query.compute_reliability and query.skip_infeasible_reliability:
-        need |= {"static_tip_deflection", "omega1"}
+    skip = query.compute_reliability and query.skip_infeasible_reliability
+    if skip:
+        need |= set(OPERATIONAL_INPUTS)
+    mean = MeanSystem(X, params)
     feasible = within = None
     if need <= set(SELECTIVE):
-        values: dict[str, Any] = dict(evaluate_population(X, [q for q in SELECTIVE if q in need], params, settings))
+        want = [q for q in SELECTIVE if q in need] + (["reliability"] if query.compute_reliability else [])
+        values: dict[str, Any] = dict(evaluate_population(X, want, params, settings, skip_infeasible_reliability=skip,
+                                                          mean=mean))
     else:
         obj = objectives_lib.evaluate(X, params, sigma_samples=query.sigma_samples, seed=query.sigma_seed,
-                                      uncertainty=query.uncertainty)
+                                      uncertainty=query.uncertainty, mean=mean)
         values = {name: getattr(obj, name) for name in OBJECTIVE_FIELDS}
         feasible, within = obj.feasible, obj.within_bounds
-    if query.compute_reliability:
-        skip = violates_operational_constraints(values, params.limits) if query.skip_infeasible_reliability else None
-        values.update(evaluate_population(X, ["reliability"], params, settings, skip_reliability=skip))
+        if query.compute_reliability:
+            values.update(evaluate_population(X, ["reliability"], params, settings, mean=mean, skip_reliability=(
+                violates_operational_constraints(values, params.limits) if skip else None)))
     return [values_fields(X, values, params.limits, k,
                           feasible=None if feasible is None else bool(feasible[k]),
                           within=None if within is None else bool(within[k]))
