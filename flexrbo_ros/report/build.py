@@ -54,6 +54,18 @@ def _tail(ctx: Context, omitted: list) -> list:
     return out
 
 
+def _prefetch(ctx: Context, chosen: list[str]) -> None:
+    """Let every chosen section that computes ahead (its module's ``prefetch(ctx)``: the
+    optimisation runs) start before the first section computes."""
+    for name in chosen:
+        try:
+            start = getattr(importlib.import_module(f"{__package__}.{SECTIONS[name]}"), "prefetch", None)
+        except ImportError:  # the section itself reports it
+            continue
+        if start is not None:
+            start(ctx)
+
+
 def write_report(out, params, scale: Scale, sections=tuple(SECTIONS), note: Callable[[str], None] = lambda line: None
                  ) -> dict[str, Path]:
     """Compute ``sections`` into ``out`` and write report.md and report.html; returns
@@ -65,16 +77,21 @@ def write_report(out, params, scale: Scale, sections=tuple(SECTIONS), note: Call
     ctx = Context(out=out, params=params, scale=scale, note=note)
     t_all = time.perf_counter()
     body, omitted = [], []
-    for name in chosen:
-        t = time.perf_counter()
-        note(f"section {name} ...")
-        try:
-            body += importlib.import_module(f"{__package__}.{SECTIONS[name]}").section(ctx)
-        except (ImportError, AttributeError) as exc:
-            omitted.append((name, f"{type(exc).__name__}: {exc}"))
-            note(f"section {name} omitted: {exc}")
-            continue
-        note(f"section {name} done in {time.perf_counter() - t:.1f} s")
+    try:
+        _prefetch(ctx, chosen)
+        for name in chosen:
+            t = time.perf_counter()
+            note(f"section {name} ...")
+            try:
+                body += importlib.import_module(f"{__package__}.{SECTIONS[name]}").section(ctx)
+            except (ImportError, AttributeError) as exc:
+                omitted.append((name, f"{type(exc).__name__}: {exc}"))
+                note(f"section {name} omitted: {exc}")
+                continue
+            note(f"section {name} done in {time.perf_counter() - t:.1f} s")
+    finally:
+        if ctx.runs is not None:
+            ctx.runs.close()
     from . import html as html_renderer
     from . import markdown as markdown_renderer
 

@@ -106,6 +106,7 @@ class Context:
     scale: Scale
     note: Callable[[str], None] = _quiet  #: progress lines (the CLI prints them on stderr)
     differences: list[Difference] = field(default_factory=list)
+    runs: object = None  #: the optimisation runs computed ahead (:class:`.runs.RunPool`), if any
 
     def figure(self, fig, name: str, caption: str) -> Figure:
         """Save a matplotlib figure as ``out/name`` and return its block."""

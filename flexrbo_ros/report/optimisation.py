@@ -9,6 +9,9 @@ from . import paper_values as paper
 from .document import Context, Figure, Heading, Table, Text
 from .runs import run_problem
 
+#: the type II problems (their fronts: Fig. 9) and the type III ones (Fig. 10)
+TYPE2 = ("II-d", "II-e", "II-f")
+TYPE3 = ("III-g", "III-h")
 #: why this model's Table 4 objective values differ from the paper's
 WHY_TABLE4 = {
     "I-a": "Power is max tau*phi_dot of the assumed slew (D7; the paper's torque is lost): about ten times the "
@@ -104,7 +107,7 @@ def fig10(ctx: Context) -> list:
     from flexrbo_ros.optimisation.output import plot_fronts_by_bound
 
     out, rows, best_r = [Heading("Fig. 10: type III fronts for each R(l)", 3)], [], []
-    for n3 in ("III-g", "III-h"):
+    for n3 in TYPE3:
         runs = [run_problem(ctx, n3, r) for r in paper.TYPE3_BOUNDS]
         name = f"fig10_{n3}.png"
         plot_fronts_by_bound(runs, ctx.out / name)
@@ -132,6 +135,26 @@ def fig10(ctx: Context) -> list:
              "formula reads min Pot, max omega_1; this project follows the formula.")]
 
 
+def report_runs() -> list[tuple[str, float | None]]:
+    """Every (problem, bound) this section runs: the type II fronts, the type I optima for
+    each bound of Table 4, the type III fronts for each bound of Fig. 10."""
+    return ([(n, None) for n in TYPE2] + [(n, r) for n in WHY_TABLE4 for r in paper.TYPE1_BOUNDS]
+            + [(n, r) for n in TYPE3 for r in paper.TYPE3_BOUNDS])
+
+
+def prefetch(ctx: Context) -> None:
+    """Start computing :func:`report_runs` in worker processes, one per core (none on a
+    single core), while the other sections compute."""
+    from flexrbo_ros.model.parallel import default_threads
+
+    from .runs import RunPool
+
+    workers = default_threads()
+    if workers > 1 and ctx.runs is None:
+        ctx.runs = RunPool(ctx, workers)
+        ctx.runs.submit(report_runs())
+
+
 def section(ctx: Context) -> list:
     s = ctx.scale
     head = [Heading("Figs. 9-10 and Table 4: reliability-based optimisation (Table 3)"),
@@ -139,6 +162,6 @@ def section(ctx: Context) -> list:
                  f"binary tournament, SBX crossover with probability 0.8, polynomial mutation, seed {s.seed}; R_f by "
                  "FORM. Each run is in `runs/` with its result.json, solutions.csv, history.csv and plots "
                  "(docs/outputs.md).")]
-    type2 = {n: run_problem(ctx, n, None) for n in ("II-d", "II-e", "II-f")}
+    type2 = {n: run_problem(ctx, n, None) for n in TYPE2}
     type1 = {(n, r): run_problem(ctx, n, r) for n in WHY_TABLE4 for r in paper.TYPE1_BOUNDS}
     return head + fig9_table4(ctx, type1, type2) + mass_check(ctx, type1) + fig10(ctx)

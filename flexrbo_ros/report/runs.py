@@ -1,11 +1,20 @@
 """The report's optimisation runs (Table 3 problems), each in ``out/runs/<problem>[/R<bound>]/``
-with its result files and a checkpoint, so an interrupted report resumes where it stopped."""
+with its result files and a checkpoint, so an interrupted report resumes where it stopped.
+
+The runs are independent and each is a deterministic function of its problem, scale and
+parameters, so :class:`RunPool` computes them ahead in worker processes (one per core,
+each with one model thread) while the report's other sections compute in this one: the
+same results, in about half the time on two free cores."""
 
 from __future__ import annotations
 
+import concurrent.futures
 import hashlib
+import multiprocessing
+import pickle
 import time
 from pathlib import Path
+from typing import Callable, Iterable
 
 from flexrbo_ros.atomic import atomic_write_text
 
@@ -25,32 +34,93 @@ def library_fingerprint() -> str:
 
 
 def run_problem(ctx, name: str, bound: float | None):
-    """Problem ``name`` with reliability bound ``bound`` at the report's scale, through the
-    run pipeline (:class:`flexrbo_ros.optimisation.run.Run`): resumed from its folder when
-    that holds a run of the same scale, parameters and code, else run afresh; the
-    OptimisationResult returned."""
+    """Problem ``name`` with reliability bound ``bound`` at the report's scale: the
+    OptimisationResult of :func:`compute_run`, from ``ctx.runs`` (a :class:`RunPool`)
+    when the report computes its runs ahead."""
+    if ctx.runs is not None:
+        return ctx.runs.result(name, bound)
+    return compute_run(ctx.out, ctx.params, ctx.scale, ctx.note, name, bound)
+
+
+def compute_run(out: Path, params, scale, note: Callable[[str], None], name: str, bound: float | None):
+    """Problem ``name`` with reliability bound ``bound`` at ``scale``, through the run
+    pipeline (:class:`flexrbo_ros.optimisation.run.Run`) in ``out/runs/``: resumed from
+    its folder when that holds a run of the same scale, parameters and code, else run
+    afresh; the OptimisationResult returned."""
     from flexrbo_ros.optimisation.checkpoint import CheckpointError
     from flexrbo_ros.optimisation.problems import problem_spec
     from flexrbo_ros.optimisation.run import Run, checkpoint_path
     from flexrbo_ros.optimisation.settings import EvaluationSettings, OptimiserSettings
 
     spec = problem_spec(name, bound)
-    folder = ctx.out / "runs" / name / (f"R{bound:g}" if spec.reliability_constraint else "")
+    folder = out / "runs" / name / (f"R{bound:g}" if spec.reliability_constraint else "")
     t = time.perf_counter()
-    options = dict(params=ctx.params, evaluation=EvaluationSettings(),
-                   settings=OptimiserSettings(population=ctx.scale.population, generations=ctx.scale.generations,
-                                              seed=ctx.scale.seed))
+    options = dict(params=params, evaluation=EvaluationSettings(),
+                   settings=OptimiserSettings(population=scale.population, generations=scale.generations,
+                                              seed=scale.seed))
     code = library_fingerprint()
     stamp = folder / CODE_FILE
     same_code = stamp.is_file() and stamp.read_text().strip() == code
     if checkpoint_path(folder).exists() and not same_code:
-        ctx.note(f"{spec.label}: the run in {folder} was computed by other library code; running it afresh")
+        note(f"{spec.label}: the run in {folder} was computed by other library code; running it afresh")
     try:  # the report owns its runs' folders: nothing of an earlier run there is kept apart
         outcome = Run(spec, folder, resume=same_code, clear=(), protect=False).execute(**options)
     except CheckpointError as exc:  # another scale, other parameters, or not resumable: run it afresh
-        ctx.note(f"{spec.label}: {str(exc).removesuffix('; start the run afresh')}; running it afresh")
+        note(f"{spec.label}: {str(exc).removesuffix('; start the run afresh')}; running it afresh")
         outcome = Run(spec, folder, clear=(), protect=False).execute(**options)
     atomic_write_text(stamp, code + "\n")
     res = outcome.result
-    ctx.note(f"{spec.label}: {len(res.solutions)} solution(s), {res.evaluations} designs in {time.perf_counter() - t:.1f} s")
+    note(f"{spec.label}: {len(res.solutions)} solution(s), {res.evaluations} designs in {time.perf_counter() - t:.1f} s")
     return res
+
+
+def _start_worker() -> None:
+    """A worker process as the ``flexrbo`` command is, with one model thread: the
+    workers share the cores among themselves."""
+    from flexrbo_ros.allocator import keep_freed_memory
+    from flexrbo_ros.model import parallel
+
+    keep_freed_memory()
+    parallel.set_threads(1)
+
+
+def _picklable(note: Callable[[str], None]) -> Callable[[str], None]:
+    """``note`` if a worker can call it (a module-level function), else one that says nothing."""
+    try:
+        pickle.dumps(note)
+        return note
+    except (pickle.PicklingError, AttributeError, TypeError):
+        from .document import _quiet
+
+        return _quiet
+
+
+class RunPool:
+    """The report's runs computed ahead in ``workers`` processes (spawned: nothing of this
+    process's threads is inherited), the costliest first: those that need the reliability.
+    :meth:`result` waits for a run submitted, or computes one that was not."""
+
+    def __init__(self, ctx, workers: int):
+        self._ctx = ctx
+        self._note = _picklable(ctx.note)
+        self._pool = concurrent.futures.ProcessPoolExecutor(
+            max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_start_worker)
+        self._runs: dict[tuple[str, float | None], concurrent.futures.Future] = {}
+
+    def submit(self, runs: Iterable[tuple[str, float | None]]) -> None:
+        from flexrbo_ros.optimisation.problems import problem_spec
+
+        runs = list(runs)
+        for name, bound in sorted(runs, key=lambda r: not problem_spec(*r).needs_reliability):
+            self._runs[(name, bound)] = self._pool.submit(compute_run, self._ctx.out, self._ctx.params,
+                                                          self._ctx.scale, self._note, name, bound)
+
+    def result(self, name: str, bound: float | None):
+        future = self._runs.get((name, bound))
+        if future is None:
+            return compute_run(self._ctx.out, self._ctx.params, self._ctx.scale, self._ctx.note, name, bound)
+        return future.result()
+
+    def close(self) -> None:
+        """Stop the workers; runs not started are dropped (their folders untouched)."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
