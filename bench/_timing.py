@@ -19,6 +19,16 @@ def best_of(f, repeat=3):
     return best, out
 
 
+def design_mix(n: int, seed: int = 7) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` rows of (design, u) for per-run costs: designs uniform inside Table 6's
+    bounds and u ~ N(0, I), both from ``default_rng(seed)``: (X (n, 3), U (n, 3))."""
+    from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER
+
+    rng = np.random.default_rng(seed)
+    X = DESIGN_LOWER + (DESIGN_UPPER - DESIGN_LOWER) * rng.random((n, 3))
+    return X, rng.standard_normal((n, 3))
+
+
 def keep_freed_memory() -> str:
     """Apply :func:`flexrbo_ros.allocator.keep_freed_memory`, as the nodes and the CLI do,
     and say so (a line for the bench's header)."""

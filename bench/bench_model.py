@@ -23,10 +23,10 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from _timing import best_of, keep_freed_memory  # bench/ is on sys.path when run as a script
+from _timing import best_of, design_mix, keep_freed_memory  # bench/ is on sys.path when run as a script
 from flexrbo_ros.model import manoeuvre as mv
 from flexrbo_ros.model.dynamics import build_system, linear_response, tip_vibration
-from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER, ManipulatorParameters
+from flexrbo_ros.model.parameters import ManipulatorParameters
 from flexrbo_ros.model.uncertainty import standard_normal_samples
 
 DESIGN = np.array([[2e-5, 0.0025, 0.029]])
@@ -109,9 +109,7 @@ def main() -> int:
 def per_run_costs(params) -> bool:
     """Part 2: per-run cost of the peak search and of the linear model at SIZES; True if
     the peak search meets the small/large target."""
-    rng = np.random.default_rng(7)
-    X = DESIGN_LOWER + (DESIGN_UPPER - DESIGN_LOWER) * rng.random((SIZES[-1], 3))
-    U = rng.standard_normal((SIZES[-1], 3))
+    X, U = design_mix(SIZES[-1])
     t0, t1 = mv.window(params.manoeuvre)
     responses = {n: linear_response(build_system(X[:n], params, U[:n])) for n in SIZES}
     calls = {"peak search": lambda n: responses[n].peak_abs_tip(t0, t1),
