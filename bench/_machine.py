@@ -17,6 +17,9 @@ import time
 
 
 def _job(populations, rounds: int, ready, start, out) -> None:
+    import os
+
+    os.environ["FLEXRBO_DESIGN_CACHE"] = "0"  # the rounds repeat the populations: compute them each time
     from flexrbo_ros.allocator import keep_freed_memory
     from flexrbo_ros.model import parallel
     from flexrbo_ros.optimisation.evaluation import InProcessEvaluator

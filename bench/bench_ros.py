@@ -71,6 +71,9 @@ def main() -> int:
                     help=f"designs per generation (default {POPULATION}, the paper's; the targets are set for it)")
     args = ap.parse_args()
     print(keep_freed_memory())  # the workers do the same (spin_node)
+    # each population is evaluated several times: with the processes' caches of answers
+    # (flexrbo_ros.optimisation.evaluation) every repeat would be a lookup, here and in the workers
+    os.environ["FLEXRBO_DESIGN_CACHE"] = "0"
 
     from flexrbo_ros.cli.up import Suite, free_domain_id
     from flexrbo_ros.optimisation.evaluation import EvaluationSettings, InProcessEvaluator

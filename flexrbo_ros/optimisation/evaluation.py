@@ -21,6 +21,7 @@ other designs of its call.
 
 from __future__ import annotations
 
+import os
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -40,7 +41,8 @@ RELIABILITY_KEYS = ("reliability", "beta", "reliability_evaluations", "reliabili
 #: what a type II problem needs of every design to leave out the reliability of those
 #: that violate h1 or h2 (:func:`violates_operational_constraints`)
 OPERATIONAL_INPUTS = ("static_tip_deflection", "omega1")
-#: designs :data:`DESIGN_CACHE` keeps (about 1 kB each: 20 MB)
+#: designs :data:`DESIGN_CACHE` keeps (about 1 kB each: 20 MB); the environment variable
+#: FLEXRBO_DESIGN_CACHE sets another number (0: none, e.g. to time repeated evaluations)
 CACHE_DESIGNS = 20_000
 
 
@@ -50,12 +52,12 @@ class DesignCache:
 
     Keyed by the exact bits of the design and by the model parameters and evaluation
     settings (frozen dataclasses, compared in full: everything that changes an answer);
-    at most ``designs`` designs, the least recently used dropped first. ``hits`` /
-    ``misses`` count designs looked up for a quantity, ``runs_saved`` the model runs of
-    the reliability analyses answered here."""
+    at most ``designs`` designs (default :func:`cache_designs`, read on first use), the
+    least recently used dropped first. ``hits`` / ``misses`` count designs looked up for a
+    quantity, ``runs_saved`` the model runs of the reliability analyses answered here."""
 
-    def __init__(self, designs: int = CACHE_DESIGNS):
-        self.designs = designs
+    def __init__(self, designs: int | None = None):
+        self._designs = designs
         self._scopes: dict[tuple, int] = {}  # (parameters, settings) -> a short id
         self._store: OrderedDict[tuple[int, bytes], dict] = OrderedDict()
         self.hits = self.misses = self.runs_saved = 0
@@ -63,7 +65,7 @@ class DesignCache:
     def entries(self, X: np.ndarray, params: ManipulatorParameters, settings: EvaluationSettings) -> list[dict]:
         """One dict per row of X (validated designs), shared with the cache: what is known
         of that design; a new design gets an empty one (filled by the caller)."""
-        if len(self._scopes) >= self.designs:  # a server asked with ever new settings
+        if len(self._scopes) >= max(1, self.designs):  # a server asked with ever new settings
             self._scopes.clear()
             self._store.clear()
         scope = self._scopes.setdefault((params, settings), len(self._scopes))
@@ -76,6 +78,12 @@ class DesignCache:
         while len(self._store) > self.designs:
             self._store.popitem(last=False)
         return out
+
+    @property
+    def designs(self) -> int:
+        if self._designs is None:
+            self._designs = cache_designs()
+        return self._designs
 
     def missing(self, entries: list[dict], names: Iterable[str]) -> np.ndarray:
         """Indices of the entries that lack one of ``names``; counts the hits and misses."""
@@ -90,6 +98,16 @@ class DesignCache:
         self._scopes.clear()
         self._store.clear()
         self.hits = self.misses = self.runs_saved = 0
+
+
+def cache_designs() -> int:
+    """The designs the process's cache keeps: FLEXRBO_DESIGN_CACHE, else :data:`CACHE_DESIGNS`."""
+    env = os.environ.get("FLEXRBO_DESIGN_CACHE", "").strip()
+    if not env:
+        return CACHE_DESIGNS
+    if not env.isdigit():
+        raise ValueError(f"FLEXRBO_DESIGN_CACHE must be a number of designs >= 0, got {env!r}")
+    return int(env)
 
 
 #: the process's cache of answers (each process, e.g. each reliability worker, has its own)

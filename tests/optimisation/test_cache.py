@@ -114,3 +114,17 @@ def test_a_run_answered_from_the_cache_is_the_run_computed_afresh():
     np.testing.assert_array_equal(a.designs, b.designs)
     np.testing.assert_array_equal(a.F, b.F)
     assert (a.solutions, a.model_runs, a.evaluations) == (b.solutions, b.model_runs, b.evaluations)
+
+
+def test_a_cache_of_no_designs_keeps_nothing_and_a_bad_size_is_one_line(monkeypatch):
+    from flexrbo_ros.optimisation.evaluation import cache_designs
+
+    cache = DesignCache(designs=0)
+    for _ in range(2):
+        evaluate_population(X[:2], ("mass",), P, S, cache=cache)
+    assert (cache.hits, cache.misses) == (0, 4)
+    monkeypatch.setenv("FLEXRBO_DESIGN_CACHE", "12")
+    assert cache_designs() == 12 and DesignCache().designs == 12
+    monkeypatch.setenv("FLEXRBO_DESIGN_CACHE", "-1")
+    with pytest.raises(ValueError, match="FLEXRBO_DESIGN_CACHE must be a number of designs >= 0, got '-1'"):
+        DesignCache().designs
