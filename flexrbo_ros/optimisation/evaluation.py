@@ -33,7 +33,7 @@ from flexrbo_ros.model import objectives as obj
 from flexrbo_ros.model.dynamics import MeanSystem
 from flexrbo_ros.model.parameters import Limits, ManipulatorParameters, validate_designs
 
-from .problems import REPORTED, ProblemSpec
+from .problems import REPORTED, ProblemSpec, to_unit
 from .settings import EVALUATION_OPTIONS, EvaluationSettings  # noqa: F401 - how a population is evaluated
 
 #: the (K,) arrays of one reliability analysis per design
@@ -44,6 +44,8 @@ OPERATIONAL_INPUTS = ("static_tip_deflection", "omega1")
 #: designs :data:`DESIGN_CACHE` keeps (about 1 kB each: 20 MB); the environment variable
 #: FLEXRBO_DESIGN_CACHE sets another number (0: none, e.g. to time repeated evaluations)
 CACHE_DESIGNS = 20_000
+#: FORM's methods, whose analyses a warm start may begin away from u = 0
+WARM_METHODS = ("form", "is")
 
 
 class DesignCache:
@@ -114,23 +116,59 @@ def cache_designs() -> int:
 DESIGN_CACHE = DesignCache()
 
 
+@dataclass
+class WarmStarts:
+    """The design points of the designs one run has analysed with FORM: a new analysis
+    starts from the design point of the nearest of them (distance in Table 6's unit cube).
+
+    Off by default (``InProcessEvaluator(warm_start=True)``). A warm start changes FORM's
+    iterates, so an answer then depends on the designs analysed before it, not on the
+    design alone: a run resumed from a checkpoint, or one over ROS (whose services start
+    at u = 0), is then not the same bits. And it does not always stay within FORM's own
+    tolerance of a cold start (:func:`~flexrbo_ros.reliability.limit_state.beta_tolerance`):
+    over a II-d run a few analyses in a thousand reach a design point nearer the origin
+    than the cold start's (bench/bench_warm_start.py; docs/performance.md has the numbers)."""
+
+    unit: np.ndarray = field(default_factory=lambda: np.empty((0, 3)))
+    points: np.ndarray | None = None
+
+    def starts(self, X: np.ndarray) -> np.ndarray | None:
+        """(K, dim) starts for designs X (K, 3), None before any design point is known."""
+        if self.points is None or not len(self.points):
+            return None
+        z = to_unit(X)
+        d2 = ((z[:, None, :] - self.unit[None, :, :]) ** 2).sum(axis=2)
+        return self.points[d2.argmin(axis=1)]
+
+    def add(self, X: np.ndarray, points: np.ndarray) -> None:
+        """Designs X (K, 3) and their design points (K, dim); rows without one (NaN) are left out."""
+        ok = np.all(np.isfinite(points), axis=1)
+        self.unit = np.concatenate([self.unit, to_unit(X[ok])])
+        self.points = points[ok] if self.points is None else np.concatenate([self.points, points[ok]])
+
+
 def reliability(X: np.ndarray, params: ManipulatorParameters, settings: EvaluationSettings, *,
-                mean: MeanSystem | None = None) -> dict[str, np.ndarray]:
+                mean: MeanSystem | None = None, u0: np.ndarray | None = None
+                ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """R_f of K designs (K, 3) in one batched call of the reliability library: the (K,)
-    arrays of :data:`RELIABILITY_KEYS` (``reliability_evaluations``: model runs).
-    ``mean``: the designs' mean-point system."""
+    arrays of :data:`RELIABILITY_KEYS` (``reliability_evaluations``: model runs), and the
+    design points (K, dim) in standard-normal space (NaN rows: none). ``mean``: the
+    designs' mean-point system; ``u0``: FORM's starts (K, dim) (default u = 0)."""
     from flexrbo_ros.reliability.limit_state import design_reliability
 
     if len(X) == 0:
-        return {k: np.empty(0) for k in RELIABILITY_KEYS}
+        return {k: np.empty(0) for k in RELIABILITY_KEYS}, np.empty((0, 0))
+    starts = {} if u0 is None else {"u0": u0}
     res = design_reliability(X, params, method=settings.method, samples=settings.samples, seed=settings.seed,
-                             fidelity=settings.fidelity, uncertainty=settings.uncertainty, mean=mean)
+                             fidelity=settings.fidelity, uncertainty=settings.uncertainty, mean=mean, **starts)
+    dim = len(res[0].variable_names)
+    points = np.array([np.full(dim, np.nan) if r.design_point is None else r.design_point for r in res])
     return {
         "reliability": np.array([float(r.reliability) for r in res]),
         "beta": np.array([float(r.beta) for r in res]),
         "reliability_evaluations": np.array([int(r.evaluations) for r in res], dtype=float),
         "reliability_converged": np.array([bool(r.converged) for r in res], dtype=float),
-    }
+    }, points
 
 
 def _nominal(X, want, params: ManipulatorParameters, settings: EvaluationSettings,
@@ -163,16 +201,25 @@ def _column(entries: list[dict], name: str) -> np.ndarray:
     return np.array([e[name] for e in entries], dtype=float)
 
 
-def _reliability_rows(X, entries, todo, params, settings, mean: MeanSystem, cache: DesignCache) -> None:
+def _reliability_rows(X, entries, todo, params, settings, mean: MeanSystem, warm: WarmStarts | None,
+                      cache: DesignCache) -> None:
     """Fill the reliability of the designs ``todo`` (indices) into their entries: from
-    the cache, else computed in one call."""
-    rows = todo[cache.missing([entries[k] for k in todo], ["reliability"])]
+    the cache, else computed in one call (from warm starts when ``warm`` is given; those
+    answers are kept out of the cache, which holds answers of the design alone)."""
+    warm = warm if settings.method in WARM_METHODS else None
+    rows = todo if warm is not None else todo[cache.missing([entries[k] for k in todo], ["reliability"])]
     cache.runs_saved += int(sum(entries[k]["reliability_evaluations"] for k in np.setdiff1d(todo, rows)))
     if not len(rows):
         return
-    vals = reliability(X[rows], params, settings, mean=mean.take(rows))
+    vals, points = reliability(X[rows], params, settings, mean=mean.take(rows),
+                               u0=None if warm is None else warm.starts(X[rows]))
+    if warm is not None:  # a start only from an analysis that converged
+        warm.add(X[rows], np.where(vals["reliability_converged"][:, None] == 1.0, points, np.nan))
     for i, k in enumerate(rows):
-        entries[k].update({name: float(v[i]) for name, v in vals.items()})
+        if warm is None:
+            entries[k].update({name: float(v[i]) for name, v in vals.items()})
+        else:  # this call's answer only: a private entry
+            entries[k] = {**entries[k], **{name: float(v[i]) for name, v in vals.items()}}
 
 
 def evaluate_population(
@@ -186,6 +233,7 @@ def evaluate_population(
     timings: dict | None = None,
     mean: MeanSystem | None = None,
     cache: DesignCache | None = None,
+    warm: WarmStarts | None = None,
 ) -> dict[str, np.ndarray]:
     """The named quantities (natural signs, SI) of designs X (K, 3), computing only those.
 
@@ -194,7 +242,8 @@ def evaluate_population(
     and omega1, and skip the designs that :func:`violates_operational_constraints`.
     ``timings`` (optional dict) accumulates ``model_s`` and ``reliability_s``. ``mean``:
     the designs' mean-point system if built already; ``cache`` (default
-    :data:`DESIGN_CACHE`) answers designs computed before."""
+    :data:`DESIGN_CACHE`) answers designs computed before; ``warm``: the run's
+    :class:`WarmStarts` (default None: every FORM analysis starts at u = 0)."""
     X = validate_designs(X, params)
     want = list(dict.fromkeys(quantities))
     unknown = [q for q in want if q not in REPORTED]
@@ -218,7 +267,7 @@ def evaluate_population(
         todo = np.ones(len(X), bool) if skip_reliability is None else ~np.asarray(skip_reliability, bool)
         if skip_infeasible_reliability:
             todo &= ~violates_operational_constraints(out, params.limits)
-        _reliability_rows(X, entries, np.flatnonzero(todo), params, settings, mean, cache)
+        _reliability_rows(X, entries, np.flatnonzero(todo), params, settings, mean, warm, cache)
         for name in RELIABILITY_KEYS:
             out[name] = np.array([e[name] if ok else np.nan for e, ok in zip(entries, todo)], dtype=float)
         out["reliability_evaluations"][~todo] = 0.0
@@ -287,10 +336,14 @@ class PopulationEvaluator:
 class InProcessEvaluator(PopulationEvaluator):
     """The default evaluator: the model and reliability libraries in this process.
 
-    ``timings`` accumulates ``model_s`` / ``reliability_s``."""
+    ``timings`` accumulates ``model_s`` / ``reliability_s``. ``warm_start`` (default
+    False) starts each FORM analysis from the design point of the nearest design this
+    evaluator analysed before (:class:`WarmStarts`, which says why it is off by default)."""
 
     timings: dict = field(default_factory=dict)
+    warm_start: bool = False
+    warm: WarmStarts = field(default_factory=WarmStarts, repr=False)
 
     def compute(self, X: np.ndarray, want: tuple[str, ...], skip: bool) -> dict[str, np.ndarray]:
         return evaluate_population(X, want, self.params, self.settings, skip_infeasible_reliability=skip,
-                                   timings=self.timings)
+                                   timings=self.timings, warm=self.warm if self.warm_start else None)

@@ -38,7 +38,8 @@ from flexrbo_ros.reliability.result import FormResult, SamplingResult
 from flexrbo_ros.reliability.sampling import DEFAULT_MAX_COV, importance_sampling_batch, monte_carlo_batch
 from flexrbo_ros.reliability.status import SamplingStatus, sampling_message, sampling_phrase
 
-__all__ = ["ManipulatorLimitState", "design_reliability", "METHODS", "SAMPLING_METHODS", "FORM_DEFAULTS"]
+__all__ = ["ManipulatorLimitState", "design_reliability", "beta_tolerance", "METHODS", "SAMPLING_METHODS",
+           "FORM_DEFAULTS"]
 
 #: FORM options used for the manipulator unless overridden (see the module docstring);
 #: :attr:`ManipulatorLimitState.form_options` adds ``g_scale = delta_u``, the complete set
@@ -303,6 +304,29 @@ def design_reliability(
                                          reason=sampling_phrase("unconverged centre", form=f.message))
         r.message = sampling_phrase("form centre", evaluations=f.evaluations, beta=f.beta, message=r.message)
     return _annotate(res, ls)
+
+
+def beta_tolerance(ls: ManipulatorLimitState, results: list[FormResult], step: float = 1e-3) -> np.ndarray:
+    """FORM's own tolerance on ``beta`` of converged results for the designs of ``ls``,
+    (K,) (NaN where not converged): its stopping tests (``|G(u*)| <= tol delta_u`` and
+    ``1 - |alpha.u*| / |u*| <= stationarity_tol``, :data:`FORM_DEFAULTS`) leave ``|u*|``
+    within ``|u*| stationarity_tol + tol delta_u / |grad G(u*)|`` of the distance of the
+    linearised limit state from the origin (paper Eq. 27). The gradient is a central
+    difference of relative step ``step`` (``2 dim`` model runs per design)."""
+    ok = np.array([r.converged and r.design_point is not None for r in results])
+    out = np.full(len(results), np.nan)
+    if not ok.any():
+        return out
+    k = np.flatnonzero(ok)
+    U = np.array([results[i].design_point for i in k])
+    h = step * np.maximum(1.0, np.abs(U))  # (n, dim)
+    E = np.eye(ls.dim)
+    pts = np.concatenate([U[:, None] + E * h[:, None], U[:, None] - E * h[:, None]], axis=1)
+    g = ls(pts.reshape(-1, ls.dim), np.repeat(k, 2 * ls.dim)).reshape(len(k), 2, ls.dim)
+    grad = (g[:, 0] - g[:, 1]) / (2 * h)
+    out[k] = (np.linalg.norm(U, axis=1) * FORM_DEFAULTS["stationarity_tol"]
+              + FORM_DEFAULTS["tol"] * ls.limit / np.linalg.norm(grad, axis=1))
+    return out
 
 
 def timed_design_reliability(*args, **kwargs) -> tuple[list[Result], float]:
