@@ -76,7 +76,7 @@ def write_report(out, params, scale: Scale, sections=tuple(SECTIONS), note: Call
     out.mkdir(parents=True, exist_ok=True)
     ctx = Context(out=out, params=params, scale=scale, note=note)
     t_all = time.perf_counter()
-    body, omitted = [], []
+    body, omitted, finished = [], [], False
     try:
         _prefetch(ctx, chosen)
         for name in chosen:
@@ -89,9 +89,10 @@ def write_report(out, params, scale: Scale, sections=tuple(SECTIONS), note: Call
                 note(f"section {name} omitted: {exc}")
                 continue
             note(f"section {name} done in {time.perf_counter() - t:.1f} s")
+        finished = True
     finally:
         if ctx.runs is not None:
-            ctx.runs.close()
+            ctx.runs.close(finished)
     from . import html as html_renderer
     from . import markdown as markdown_renderer
 

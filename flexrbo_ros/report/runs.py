@@ -63,12 +63,20 @@ def compute_run(out: Path, params, scale, note: Callable[[str], None], name: str
     same_code = stamp.is_file() and stamp.read_text().strip() == code
     if checkpoint_path(folder).exists() and not same_code:
         note(f"{spec.label}: the run in {folder} was computed by other library code; running it afresh")
+    stamped = [same_code]
+
+    def stamp_code(_record) -> None:  # after the first generation this code checkpointed: a stop resumes it
+        if not stamped[0]:
+            atomic_write_text(stamp, code + "\n")
+            stamped[0] = True
+
+    options["progress"] = stamp_code
     try:  # the report owns its runs' folders: nothing of an earlier run there is kept apart
         outcome = Run(spec, folder, resume=same_code, clear=(), protect=False).execute(**options)
     except CheckpointError as exc:  # another scale, other parameters, or not resumable: run it afresh
         note(f"{spec.label}: {str(exc).removesuffix('; start the run afresh')}; running it afresh")
+        stamped[0] = False
         outcome = Run(spec, folder, clear=(), protect=False).execute(**options)
-    atomic_write_text(stamp, code + "\n")
     res = outcome.result
     note(f"{spec.label}: {len(res.solutions)} solution(s), {res.evaluations} designs in {time.perf_counter() - t:.1f} s")
     return res
@@ -121,6 +129,11 @@ class RunPool:
             return compute_run(self._ctx.out, self._ctx.params, self._ctx.scale, self._ctx.note, name, bound)
         return future.result()
 
-    def close(self) -> None:
-        """Stop the workers; runs not started are dropped (their folders untouched)."""
+    def close(self, finished: bool = True) -> None:
+        """Stop the workers; runs not started are dropped (their folders untouched). When
+        the report did not finish (an error, Ctrl-C), the runs under way stop at once too:
+        each keeps its checkpoint (written atomically after every generation)."""
+        if not finished:  # ProcessPoolExecutor has no public way to stop a task under way
+            for proc in list(getattr(self._pool, "_processes", {}).values()):
+                proc.terminate()
         self._pool.shutdown(wait=True, cancel_futures=True)
