@@ -11,7 +11,6 @@ from __future__ import annotations
 import concurrent.futures
 import hashlib
 import multiprocessing
-import pickle
 import time
 from pathlib import Path
 from typing import Callable, Iterable
@@ -92,25 +91,21 @@ def _start_worker() -> None:
     parallel.set_threads(1)
 
 
-def _picklable(note: Callable[[str], None]) -> Callable[[str], None]:
-    """``note`` if a worker can call it (a module-level function), else one that says nothing."""
-    try:
-        pickle.dumps(note)
-        return note
-    except (pickle.PicklingError, AttributeError, TypeError):
-        from .document import _quiet
-
-        return _quiet
+def _compute_in_worker(out: Path, params, scale, name: str, bound: float | None):
+    """:func:`compute_run` in a worker process: (its OptimisationResult, its notes), the
+    notes for the report's own ``note`` to say (it may not be callable from here)."""
+    notes: list[str] = []
+    return compute_run(out, params, scale, notes.append, name, bound), notes
 
 
 class RunPool:
     """The report's runs computed ahead in ``workers`` processes (spawned: nothing of this
     process's threads is inherited), the costliest first: those that need the reliability.
-    :meth:`result` waits for a run submitted, or computes one that was not."""
+    :meth:`result` waits for a run submitted (and passes on its notes), or computes one
+    that was not."""
 
     def __init__(self, ctx, workers: int):
         self._ctx = ctx
-        self._note = _picklable(ctx.note)
         self._pool = concurrent.futures.ProcessPoolExecutor(
             max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_start_worker)
         self._runs: dict[tuple[str, float | None], concurrent.futures.Future] = {}
@@ -120,14 +115,17 @@ class RunPool:
 
         runs = list(runs)
         for name, bound in sorted(runs, key=lambda r: not problem_spec(*r).needs_reliability):
-            self._runs[(name, bound)] = self._pool.submit(compute_run, self._ctx.out, self._ctx.params,
-                                                          self._ctx.scale, self._note, name, bound)
+            self._runs[(name, bound)] = self._pool.submit(_compute_in_worker, self._ctx.out, self._ctx.params,
+                                                          self._ctx.scale, name, bound)
 
     def result(self, name: str, bound: float | None):
         future = self._runs.get((name, bound))
         if future is None:
             return compute_run(self._ctx.out, self._ctx.params, self._ctx.scale, self._ctx.note, name, bound)
-        return future.result()
+        res, notes = future.result()
+        for line in notes:
+            self._ctx.note(line)
+        return res
 
     def close(self, finished: bool = True) -> None:
         """Stop the workers; runs not started are dropped (their folders untouched). When

@@ -248,10 +248,12 @@ def test_elapsed_s_of_evaluate_designs_leaves_out_the_queue_wait(ros_env, nodes)
     nodes("reliability_node", env=ros_env, name="reliability_1", params={"max_concurrent": 1})
     with RosClient(ros_env) as c:
         des = c.client(EvaluateDesigns, f"{SERVER}/evaluate_designs", depth=100)
-        req = EvaluateDesigns.Request(designs=[design_msg(GOOD)] * 10, compute_reliability=True, method="lhs",
-                                      samples=2000)  # 20,000 linear model runs: a few seconds
+        # 20,000 linear model runs each: a few seconds; seeds of their own, so that no answer
+        # comes from the worker's cache of answers
+        reqs = [EvaluateDesigns.Request(designs=[design_msg(GOOD)] * 10, compute_reliability=True, method="lhs",
+                                        samples=2000, seed=k) for k in range(3)]
         t0 = time.monotonic()
-        futures = [des.call_async(req) for _ in range(3)]  # one at a time: the third waits for two
+        futures = [des.call_async(req) for req in reqs]  # one at a time: the third waits for two
         answers = _wait_all(c, futures, 120)
         total = time.monotonic() - t0
     elapsed = [a.elapsed_s for a in answers]
