@@ -63,13 +63,21 @@ class Liveness:
         self._probes: dict[str, tuple[float, Any]] = {}  #: server -> (sent at, future)
         self.last_seen: dict[str, float] = {}
         self.dead: set[str] = set()
+        self._back: list[str] = []
 
     def seen(self, server: str, now: float) -> bool:
         """``server`` answered: True when it was dead (it is back)."""
         self.last_seen[server] = now
         back = server in self.dead
         self.dead.discard(server)
+        if back:
+            self._back.append(server)
         return back
+
+    def came_back(self) -> list[str]:
+        """Events ``"<node> back"`` of the servers found back since the last call."""
+        back, self._back = self._back, []
+        return [f"{server.rsplit('/', 1)[0]} back" for server in back]
 
     def probe(self, servers, now: float) -> None:
         """Ask each of ``servers`` not asked in the last PROBE_PERIOD (a live one: nor with a
@@ -239,6 +247,7 @@ class _Batch:
         self.reported = 0.0
         for server in servers:
             pool.liveness.seen(server, self.t0)
+        self.gather.events.extend(pool.liveness.came_back())
 
     def send(self, a: Assignment) -> None:
         req = fill(EvaluateDesigns.Request(), self.template)
@@ -298,6 +307,7 @@ class _Batch:
         g, pool, live = self.gather, self.pool, self.pool.liveness
         present = set(pool.names_in_graph())
         live.probe(present, now)
+        g.events.extend(live.came_back())
         for server in list(g.alive):
             if server not in present or live.silent(server, now):
                 why = "out of the graph" if server not in present else f"silent for {DEAD_AFTER:g} s"
