@@ -4,7 +4,8 @@
    next to one tip_vibration call on the same 15,000 points (the model's share).
 2. FORM for one design: wall time (target < 50 ms), model runs and calls.
 3. FORM for a population of 45 designs: one batched design_reliability call against
-   45 separate calls (target >= 10x), with the largest difference in R between them,
+   45 separate calls (no target: issue 18 retired the 10x of issue 4 after measuring its
+   ceiling, printed here), with the largest difference in R between them,
    and the same split for the time spent inside the model (tip_vibration) and outside it
    (the engine): the model's cost per run in big calls bounds what batching can gain.
 4. The batched FORM engine against the generator engine it replaced (frozen in
@@ -172,8 +173,9 @@ def main() -> int:
     runs_b = ls_b[0].evaluations
     calls_b = ls_b[0].calls
     calls_s = sum(ls.calls for ls in ls_s)
-    ok &= line(f"FORM, {POPULATION} designs: 45 separate calls / 1 batched", f"{ratio:.1f}x", ">= 10x", ratio >= 10.0,
-               f"batched {t_batch:.3f} s, separate {t_sep:.3f} s; max |R_batched - R_separate| = {d_r:.1e}")
+    print(f"{f'FORM, {POPULATION} designs: 45 separate calls / 1 batched':52s} {f'{ratio:.1f}x':>14s}   "
+          f"batched {t_batch:.3f} s, separate {t_sep:.3f} s; max |R_batched - R_separate| = {d_r:.1e}")
+    ok &= line("  the same answers, batched and separate", f"{d_r:.1e}", "== 0", d_r == 0.0)
     print(f"{'  of which in the model':52s} {m_sep / m_batch:>13.1f}x   batched: {m_batch:.3f} s in {calls_b} calls "
           f"({runs_b} runs, {m_batch / runs_b * 1e3:.3f} ms/run); separate: {m_sep:.3f} s in {calls_s} calls "
           f"({m_sep / calls_s * 1e3:.2f} ms/call); engine overhead {t_batch - m_batch:.3f} s / {t_sep - m_sep:.3f} s")
@@ -220,7 +222,7 @@ def main() -> int:
     else:
         need = (f"needs the batched engine free AND the peak search {1 / lam:.1f}x cheaper per row "
                 f"({per_row_b / runs_b * 1e6:.0f} -> {lam * per_row_b / runs_b * 1e6:.1f} us/run)")
-    print(f"{'  so 10x':52s} {'':>14s}   {need}")
+    print(f"{'  so 10x (the retired target)':52s} {'':>14s}   {need}")
 
     # 4. the batched engine against the generator engine it replaced
     engines_side_by_side(pop, params, max(args.repeat, 15))

@@ -9,7 +9,8 @@ and need a FORM analysis for nearly every design).
    (:class:`InProcessEvaluator`) against the same through the EvaluateDesigns service of
    one reliability worker (the optimiser node's :class:`RemoteEvaluator`).
    Target: under 1.3x.
-2. The same populations split between 2 workers against 1 worker. Target: >= 1.6x.
+2. The same populations split between 2 workers against 1 worker. No target: issue 18
+   retired the 1.6x of issue 6 after measuring its ceiling (1.59x), printed here.
    Printed beside it: the in-process time of the slower of the two halves, whose ratio
    to the whole is what the split itself allows (each half pays its own FORM rounds,
    set by its slowest design), before DDS and the sharing of two cores; and what the
@@ -166,7 +167,7 @@ def main() -> int:
     print(f"  EvaluateDesigns, 1 worker   {med['one'] * 1e3:8.1f} ms per generation   "
           f"overhead {overhead:.3f}x (target < 1.3x)")
     print(f"  EvaluateDesigns, 2 workers  {med['two'] * 1e3:8.1f} ms per generation   "
-          f"speed-up {speedup:.2f}x over 1 worker (target >= 1.6x)")
+          f"speed-up {speedup:.2f}x over 1 worker")
     print(f"  in-process, the slower half     {med['half'] * 1e3:8.1f} ms per generation   "
           f"{med['local'] / med['half']:.2f}x: the split's own ceiling (no DDS, no second process)")
     print(f"  the machine: one half's job in 2 processes at once takes {t_together / t_alone:.2f}x its time alone, "
@@ -178,7 +179,7 @@ def main() -> int:
           + ", ".join(f"{a * 1e3:.0f}/{b * 1e3:.0f}/{c * 1e3:.0f}"
                       for a, b, c in zip(times["local"], times["one"], times["two"])))
     print(f"  service answers equal to in-process (1 and 2 workers): {equal}")
-    ok = overhead < 1.3 and speedup >= 1.6 and equal
+    ok = overhead < 1.3 and equal
     print(f"  targets {'met' if ok else 'NOT met'}")
     return 0 if ok else 1  # like every bench: a missed target fails `make bench`
 

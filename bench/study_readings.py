@@ -59,7 +59,7 @@ def main(argv=None) -> int:
             log(f"design box: {r.label}")
             checks[r] = box_check(r.params())
         return _write("FORM against LHS (4,000 samples) at 200 random designs inside Table 6's bounds (seed 5)\n\n"
-                      + render_box(checks) + "\n", args.out, log)
+                      + render_box(checks).markdown() + "\n", args.out, log)
     study = run_study(samples=samples, population=pop, generations=gen, progress=log)
     today = PREVIOUS
     finals = [today, Reading.of()]  # before issue 16, the defaults, the nearest consistent and well-posed ones

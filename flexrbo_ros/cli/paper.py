@@ -7,7 +7,8 @@ history.csv, plots and a checkpoint, so an interrupted report resumes where it s
 run of another scale, with other parameters or computed by other library code
 (``code.sha256`` beside it) starts afresh). The content is :mod:`flexrbo_ros.report`'s;
 docs/outputs.md lists every file. ``--quick`` runs everything at a reduced scale (minutes
-instead of a quarter of an hour); ``--sections`` picks some.
+instead of a quarter of an hour); ``--sections`` picks some; ``--readings`` adds the
+study of the paper's readings (:mod:`flexrbo_ros.report.readings`).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from flexrbo_ros.cli.common import CLIError, add_model_arguments, model_paramete
 from flexrbo_ros.cli.options import integer
 from flexrbo_ros.optimisation.settings import MAX_SAMPLES
 from flexrbo_ros.options import SEED_MAX
-from flexrbo_ros.report.build import SECTIONS
+from flexrbo_ros.report.build import DEFAULT_SECTIONS, SECTIONS
 from flexrbo_ros.report.document import PAPER_SCALE, QUICK_SCALE
 
 
@@ -37,8 +38,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"Latin-hypercube samples per design for Table 2 (default {full['mcs_samples']} as the "
                         f"paper; quick {quick['mcs_samples']})")
     parser.add_argument("--seed", type=integer(0, SEED_MAX), default=1, help="optimiser seed (default 1)")
-    parser.add_argument("--sections", default=",".join(SECTIONS),
-                        help=f"comma-separated subset of {','.join(SECTIONS)} (default all)")
+    parser.add_argument("--sections", default=",".join(DEFAULT_SECTIONS),
+                        help=f"comma-separated subset of {','.join(SECTIONS)} (default {','.join(DEFAULT_SECTIONS)})")
+    parser.add_argument("--readings", action="store_true",
+                        help="add the readings study: every combination of the options where the paper reads two ways "
+                        "beside its printed numbers (Table 4 optimised per reading: minutes quick, 15+ min full)")
     add_model_arguments(parser)
 
 
@@ -53,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
     scale = Scale.of(args.quick, population=args.population, generations=args.generations,
                      mcs_samples=args.mcs_samples, seed=args.seed)
     try:
-        paths = write_report(args.out, model_parameters(args), scale, args.sections.split(","), note=_note)
+        sections = args.sections.split(",") + (["readings"] if args.readings else [])
+        paths = write_report(args.out, model_parameters(args), scale, list(dict.fromkeys(sections)), note=_note)
     except ReportError as exc:
         raise CLIError(str(exc)) from None
     print(paths["md"])

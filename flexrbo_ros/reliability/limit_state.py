@@ -14,7 +14,7 @@ and chunks internally. That is what makes a population of 45 designs cheap to as
 
 Defaults for FORM on this limit state (:data:`FORM_DEFAULTS`) differ from the generic
 ones because ``delta`` is a maximum over time found by a peak search: accurate to about
-``1e-4`` relative rather than to round-off, and with kinks where the accelerating and
+``1e-7`` relative rather than to round-off, and with kinks where the accelerating and
 braking peaks swap. Central differences with a step of 0.1, a limit-state tolerance of
 ``5e-4 delta_u``, ``stationarity_tol = 3e-3``, ``step_tol = 1e-3``, ``beta_max = 7``,
 speculative rounds and the projection step; docs/reliability.md gives each choice with

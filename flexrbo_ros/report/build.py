@@ -15,7 +15,10 @@ from .document import Context, Heading, Items, Scale, Table, Text
 #: section name -> the module of this package whose ``section(ctx)`` computes it, in
 #: report order (imported when run: the CLI's --help stays light)
 SECTIONS: dict[str, str] = {"model": "nominal_response", "kl": "karhunen_loeve", "mcs": "monte_carlo",
-                            "table2": "table2", "fig8": "design_space", "optimisation": "optimisation"}
+                            "table2": "table2", "fig8": "design_space", "optimisation": "optimisation",
+                            "readings": "readings"}
+#: the sections a report runs unless told: all but the readings study (``--readings``)
+DEFAULT_SECTIONS: tuple[str, ...] = tuple(name for name in SECTIONS if name != "readings")
 TITLE = "flexrbo_ros: the paper's numerical results from this model"
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
@@ -35,11 +38,13 @@ def check_sections(chosen) -> list[str]:
 
 def _head(ctx: Context, elapsed_s: float) -> list:
     from . import paper_values as paper
+    from .readings import in_effect
 
     s = ctx.scale
     return [Heading(TITLE, 1),
             Text(f"Reference: \"{paper.TITLE}\", {paper.DOI_URL} (DOI {paper.DOI}). Where the paper is ambiguous this "
                  "model follows the decisions D1-D10 of docs/decisions.md in the repository."),
+            Text(in_effect(ctx.params)),
             Text(f"Scale: {s.name}; optimiser population {s.population} x {s.generations} generations, seed {s.seed}; "
                  f"Table 2 MCS {s.mcs_samples} samples per design. Generated in {elapsed_s:.0f} s.")]
 
@@ -66,7 +71,7 @@ def _prefetch(ctx: Context, chosen: list[str]) -> None:
             start(ctx)
 
 
-def write_report(out, params, scale: Scale, sections=tuple(SECTIONS), note: Callable[[str], None] = lambda line: None
+def write_report(out, params, scale: Scale, sections=DEFAULT_SECTIONS, note: Callable[[str], None] = lambda line: None
                  ) -> dict[str, Path]:
     """Compute ``sections`` into ``out`` and write report.md and report.html; returns
     their paths. A section whose library piece is missing (ImportError,
@@ -103,4 +108,4 @@ def write_report(out, params, scale: Scale, sections=tuple(SECTIONS), note: Call
     return paths
 
 
-__all__ = ["SECTIONS", "Scale", "ReportError", "check_sections", "write_report", "REPORT_MD", "REPORT_HTML"]
+__all__ = ["SECTIONS", "DEFAULT_SECTIONS", "Scale", "ReportError", "check_sections", "write_report", "REPORT_MD", "REPORT_HTML"]

@@ -19,7 +19,7 @@ reading is well-posed when FORM is within :data:`WELL_POSED_FORM_ERROR` of MCS o
 design of Table 2 (the paper's own check); it is consistent with the paper when the
 nine designs Table 4 prints as optima satisfy h2 (``omega_1 >= omega^(l)``; h1 is active
 at the R(l) = 0 optima within the rounding of the printed h, D1, so it cannot tell).
-:func:`render_markdown` writes the tables.
+:func:`render_markdown` writes the tables (:func:`study_tables` gives them).
 """
 
 from __future__ import annotations
@@ -192,7 +192,7 @@ def box_check(params: ManipulatorParameters, *, designs: int = 200, samples: int
                     np.array([r.converged for r in form]), samples)
 
 
-def render_box(checks: dict[Reading, BoxCheck]) -> str:
+def render_box(checks: dict[Reading, BoxCheck]) -> StudyTable:
     """One row per reading: how often FORM stops early or errs by more than 0.03."""
     rows = []
     for reading, c in checks.items():
@@ -442,11 +442,23 @@ def run_study(readings: Sequence[Reading] | None = None, *, base: ManipulatorPar
     return Study(tuple(out), samples, seed, resolve_params(base).to_dict())
 
 
-# ---- markdown -----------------------------------------------------------------------------
-def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines)
+# ---- tables -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class StudyTable:
+    """One table of the study: its header and rows of text (markdown here, a report table
+    in :mod:`flexrbo_ros.report.readings`)."""
+
+    header: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+
+    def markdown(self) -> str:
+        lines = ["| " + " | ".join(self.header) + " |", "|" + "---|" * len(self.header)]
+        lines += ["| " + " | ".join(row) + " |" for row in self.rows]
+        return "\n".join(lines)
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> StudyTable:
+    return StudyTable(tuple(header), tuple(tuple(row) for row in rows))
 
 
 def _short(reading: Reading, key: Sequence[str] = ("drive", "correlation", "hub", "window")) -> str:
@@ -461,7 +473,7 @@ def _value(problem: str, v: float) -> str:
     return f"{v:.4g}" if objective_of(problem) != "sigma_omega1" else f"{v:.3g}"
 
 
-def render_summary(study: Study) -> str:
+def render_summary(study: Study) -> StudyTable:
     """One row per reading: well-posedness and the distances."""
     rows = []
     for r in study.results:
@@ -477,7 +489,7 @@ def render_summary(study: Study) -> str:
                    "paper's designs: Table 4 / mean abs(R_f - R(l))", "overall"], rows)
 
 
-def render_table2(study: Study) -> str:
+def render_table2(study: Study) -> StudyTable:
     """Table 2 beside the paper's: one column per reliability key (the hub does not enter)."""
     seen: dict[tuple, ReadingResult] = {}
     for r in study.results:
@@ -496,7 +508,7 @@ def render_table2(study: Study) -> str:
     return _table(header, rows)
 
 
-def render_fig4(study: Study) -> str:
+def render_fig4(study: Study) -> StudyTable:
     seen: dict[str, ReadingResult] = {}
     for r in study.results:
         seen.setdefault(r.reading.hub, r)
@@ -506,7 +518,7 @@ def render_fig4(study: Study) -> str:
     return _table(["Table 5's design", "omega_1 [rad/s]", "omega_2 [rad/s]", "ratio", "mean rel. err."], rows)
 
 
-def render_paper_designs(study: Study, results: Sequence[ReadingResult] | None = None) -> str:
+def render_paper_designs(study: Study, results: Sequence[ReadingResult] | None = None) -> StudyTable:
     """Table 4's printed designs in each reading: the row's objective and R_f (FORM)."""
     cols = list(results or study.results)
     rows = []
@@ -516,7 +528,7 @@ def render_paper_designs(study: Study, results: Sequence[ReadingResult] | None =
     return _table(["problem", "paper's x_d", "paper"] + [_short(r.reading) for r in cols], rows)
 
 
-def render_table4(study: Study, results: Sequence[ReadingResult] | None = None, *, designs: bool = False) -> str:
+def render_table4(study: Study, results: Sequence[ReadingResult] | None = None, *, designs: bool = False) -> StudyTable:
     """The optimised Table 4: each problem's objective (and with ``designs`` the optimum)."""
     cols = [r for r in (results or study.results) if r.table4 is not None]
     rows = []
@@ -540,9 +552,8 @@ def render_table4(study: Study, results: Sequence[ReadingResult] | None = None, 
 SECTIONS = ("summary", "table2", "fig4", "paper_designs", "table4")
 
 
-def render_markdown(study: Study, *, detail: Sequence[Reading] = (), sections: Sequence[str] = SECTIONS) -> str:
-    """The study's tables (``sections``) as markdown; ``detail``: readings whose
-    optimised designs are shown too."""
+def study_tables(study: Study, *, sections: Sequence[str] = SECTIONS) -> list[tuple[str, StudyTable]]:
+    """The study's tables (``sections``), each with its title."""
     parts = {
         "summary": ("Summary (distances: 0 = the paper's numbers)", lambda: render_summary(study)),
         "table2": ("Table 2: R_f by MCS / by FORM (FORM's model runs)", lambda: render_table2(study)),
@@ -552,11 +563,16 @@ def render_markdown(study: Study, *, detail: Sequence[Reading] = (), sections: S
                           lambda: render_paper_designs(study, [r for r in study.results if r.table2.well_posed])),
         "table4": ("Table 4 optimised (GA population x generations)", lambda: render_table4(study)),
     }
+    return [(parts[name][0], parts[name][1]()) for name in sections]
+
+
+def render_markdown(study: Study, *, detail: Sequence[Reading] = (), sections: Sequence[str] = SECTIONS) -> str:
+    """The study's tables (``sections``) as markdown; ``detail``: readings whose
+    optimised designs are shown too."""
     out = [f"Table 2's MCS: {study.samples} Latin-hypercube samples per design (seed {study.seed})."]
-    for name in sections:
-        title, render = parts[name]
-        out += ["", title, "", render()]
+    for title, table in study_tables(study, sections=sections):
+        out += ["", title, "", table.markdown()]
     if detail:
         out += ["", "Table 4 optimised, with the optima [I_m1, h, b], R_f as the search saw it and by MCS", "",
-                render_table4(study, [study.result(r) for r in detail], designs=True)]
+                render_table4(study, [study.result(r) for r in detail], designs=True).markdown()]
     return "\n".join(out) + "\n"
