@@ -19,14 +19,16 @@ def best_of(f, repeat=3):
     return best, out
 
 
-def design_mix(n: int, seed: int = 7) -> tuple[np.ndarray, np.ndarray]:
+def design_mix(n: int, params, seed: int = 7) -> tuple[np.ndarray, np.ndarray]:
     """``n`` rows of (design, u) for per-run costs: designs uniform inside Table 6's
-    bounds and u ~ N(0, I), both from ``default_rng(seed)``: (X (n, 3), U (n, 3))."""
+    bounds and u ~ N(0, I) of ``params``' uncertain inputs, both from ``default_rng(seed)``:
+    (X (n, 3), U (n, dim))."""
     from flexrbo_ros.model.parameters import DESIGN_LOWER, DESIGN_UPPER
+    from flexrbo_ros.model.uncertainty import UncertaintyModel
 
     rng = np.random.default_rng(seed)
     X = DESIGN_LOWER + (DESIGN_UPPER - DESIGN_LOWER) * rng.random((n, 3))
-    return X, rng.standard_normal((n, 3))
+    return X, rng.standard_normal((n, UncertaintyModel(params).dim))
 
 
 def keep_freed_memory() -> str:

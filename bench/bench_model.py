@@ -109,7 +109,7 @@ def main() -> int:
 def per_run_costs(params) -> bool:
     """Part 2: per-run cost of the peak search and of the linear model at SIZES; True if
     the peak search meets the small/large target."""
-    X, U = design_mix(SIZES[-1])
+    X, U = design_mix(SIZES[-1], params)
     t0, t1 = mv.window(params.manoeuvre)
     responses = {n: linear_response(build_system(X[:n], params, U[:n])) for n in SIZES}
     calls = {"peak search": lambda n: responses[n].peak_abs_tip(t0, t1),

@@ -110,13 +110,16 @@ def reference_beta(design, params, start) -> float:
 
 def main() -> int:
     print(keep_freed_memory())
-    params = ManipulatorParameters()
+    # three independent inputs: the 3-D problem OpenTURNS is compared on (with one common
+    # input, the default, FORM is a 1-D root search)
+    params = ManipulatorParameters().override({"uncertainty.correlation": "independent"})
     design_reliability(DESIGNS[0], params)  # warm-up
     openturns_form(DESIGNS[0], params, "AbdoRackwitz", OUR_STEP)
     variants = [(s, st) for s in ("AbdoRackwitz", "SQP") for st in (None, OUR_STEP)]
     ok = True
     ratios_t, ratios_n = [], []
-    print(f"OpenTURNS {ot.__version__}; ours: flexrbo FORM (iHL-RF, central differences, step {OUR_STEP})")
+    print(f"OpenTURNS {ot.__version__}; ours: flexrbo FORM (iHL-RF, central differences, step {OUR_STEP}); "
+          "three independent inputs (uncertainty.correlation = independent)")
     for x in DESIGNS:
         ls = ManipulatorLimitState(x, params)
         t = time.perf_counter()

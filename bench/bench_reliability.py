@@ -142,7 +142,7 @@ def main() -> int:
 
     # 1. MCS 15,000 of one design
     t_mcs, mcs = best_of(lambda: design_reliability(DESIGN, params, method="lhs", samples=15000, seed=0)[0], args.repeat)
-    u = _lhs_normal(np.random.default_rng(0), 15000, 3)
+    u = _lhs_normal(np.random.default_rng(0), 15000, ManipulatorLimitState(DESIGN, params).dim)
     t_model, _ = best_of(lambda: tip_vibration(DESIGN[None], params, u), args.repeat)
     ok &= line("MCS (LHS) 15,000 samples, one design", f"{t_mcs:.3f} s", "< 1 s", t_mcs < 1.0,
                f"R = {mcs.reliability:.4f}; the model call alone {t_model:.3f} s ({t_model / t_mcs:.0%})")
@@ -194,7 +194,7 @@ def main() -> int:
     for x, ls in zip(pop, rec_s):
         design_reliability(x, params, limit_state=ls)
     calls_sep = [c for ls in rec_s for c in ls.recorded]
-    one_row = [(pop[:1], np.zeros((1, 3)))]
+    one_row = [(pop[:1], np.zeros((1, rec_b.dim)))]
     p1 = peak_search_alone(one_row, params, max(args.repeat, 20))
     peak_b = peak_search_alone(rec_b.recorded, params, args.repeat)
     peak_s = peak_search_alone(calls_sep, params, args.repeat)

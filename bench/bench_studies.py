@@ -42,7 +42,7 @@ def per_run_cost(params) -> float:
     """[s] the linear model's cost per run in one call of LIMIT_ROWS rows (best of 3)."""
     from flexrbo_ros.model.dynamics import tip_vibration
 
-    X, U = design_mix(LIMIT_ROWS)
+    X, U = design_mix(LIMIT_ROWS, params)
     return best_of(lambda: tip_vibration(X, params, U), 3)[0] / LIMIT_ROWS
 
 
