@@ -18,8 +18,10 @@ WHY_TABLE4 = {
            "paper's scale, the same trend (power rises with R(l)).",
     "I-b": "The mass formula reproduces Table 4 (b) at the paper's designs (D2); which design just meets R(l) "
            "depends on R_f(x_d), i.e. on the assumed manoeuvre and vibration measure (D7, D8).",
-    "I-c": "sigma_omega1 scales with omega_1, which is several hundred rad/s for designs inside Table 6's bounds "
-           "with the free hub (D4); the paper's values imply a much lower omega_1.",
+    "I-c": "sigma_omega1 follows how the uncertain inputs move together: with one common xi for E, rho and m_p "
+           "(Eq. 19 read literally, uncertainty.correlation = common, the default) it comes near the paper's, with "
+           "three independent inputs it is about three times larger (docs/model.md, the paper's readings); the rest "
+           "follows the optima, which depend on R_f(x_d) (D7, D8).",
 }
 
 
