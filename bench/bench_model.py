@@ -27,7 +27,7 @@ from _timing import best_of, design_mix, keep_freed_memory  # bench/ is on sys.p
 from flexrbo_ros.model import manoeuvre as mv
 from flexrbo_ros.model.dynamics import build_system, linear_response, tip_vibration
 from flexrbo_ros.model.parameters import ManipulatorParameters
-from flexrbo_ros.model.uncertainty import standard_normal_samples
+from flexrbo_ros.model.uncertainty import UncertaintyModel, standard_normal_samples
 
 DESIGN = np.array([[2e-5, 0.0025, 0.029]])
 RTOL, ATOL = 1e-6, 1e-9  # delta ~ 1e-3 m: atol is 1e-6 of it
@@ -90,7 +90,7 @@ def main() -> int:
     print(f"model threads: {parallel.default_threads()} for the batched calls (FLEXRBO_THREADS to change); "
           "the solve_ivp loop runs in one")
     for fidelity, n, target_s, target_ratio in (("linear", 15000, 1.0, 100.0), ("nonlinear", 100, 10.0, 10.0)):
-        u = standard_normal_samples(n, 3, seed=1)
+        u = standard_normal_samples(n, UncertaintyModel(params).dim, seed=1)
         t_batch, delta = best_of(lambda: tip_vibration(DESIGN, params, u, fidelity=fidelity), 3 if fidelity == "linear" else 1)
         t_loop, delta_loop = best_of(lambda: solve_ivp_loop(params, u[:LOOP_SAMPLES], fidelity == "nonlinear"), 1)
         per_batch = t_batch / n
