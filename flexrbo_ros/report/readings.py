@@ -19,8 +19,9 @@ def in_effect(params) -> str:
     r = Reading.of(params)
     return (f"Readings of the paper in effect: manoeuvre.drive = {r.drive}, uncertainty.correlation = "
             f"{r.correlation}, hub.frequencies = {r.hub}, manoeuvre.window = {r.window}. The defaults are the "
-            "well-posed reading nearest the paper's printed numbers (Table 2, Table 4, Fig. 4), by the study in "
-            "docs/model.md (\"The paper's readings\"); `flexrbo paper --readings` recomputes it.")
+            "reading nearest the paper's printed numbers (Table 2, Table 4, Fig. 4) among those whose FORM stays "
+            "within 0.03 of MCS on Table 2 and across the design box, by the study in docs/model.md (\"The paper's "
+            "readings\"); `flexrbo paper --readings` recomputes its tables.")
 
 
 def section(ctx: Context) -> list:
@@ -48,5 +49,7 @@ def section(ctx: Context) -> list:
     mine = next((r for r in study.results if r.reading == here), None)
     out.append(Text(f"Nearest well-posed reading consistent with Table 4's optima: {nearest.reading.label} (overall "
                     f"distance {nearest.distances['overall']:.3f}); this report's reading: {here.label}"
-                    + (f" ({mine.distances['overall']:.3f})." if mine is not None else ".")))
+                    + (f" ({mine.distances['overall']:.3f})" if mine is not None else "")
+                    + ". Well-posed here means on Table 2's designs; the defaults also ask it across the design box "
+                    "(bench/study_readings.py --box, docs/model.md)."))
     return out
