@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 import numpy as np
@@ -289,14 +289,6 @@ class ManipulatorParameters:
                                      f"{type(getattr(self, f.name)).__name__} (ManipulatorParameters.from_dict "
                                      f"takes nested mappings)")
 
-    def with_design(self, design: "Design") -> "ManipulatorParameters":
-        """These parameters with the hub inertia and section of ``design``."""
-        return replace(
-            self,
-            hub=replace(self.hub, inertia=design.hub_inertia),
-            link=replace(self.link, thickness=design.thickness, width=design.width),
-        )
-
     @property
     def design(self) -> "Design":
         return Design(self.hub.inertia, self.link.thickness, self.link.width)
@@ -349,13 +341,6 @@ class Design:
     def __post_init__(self) -> None:
         for name in DESIGN_NAMES:
             _check_positive("Design", name, getattr(self, name))
-
-    @classmethod
-    def from_array(cls, x: Any) -> "Design":
-        arr = np.asarray(x, dtype=float).ravel()
-        if arr.size != 3:
-            raise ParameterError(f"a design has 3 values [I_m1, h, b], got {arr.size}")
-        return cls(*map(float, arr))
 
     def to_array(self) -> np.ndarray:
         return np.array([self.hub_inertia, self.thickness, self.width])

@@ -84,9 +84,6 @@ class ReliabilityNode(Node):
                                                            thread_name_prefix="evaluation")
         self._wake = self.create_guard_condition(lambda: None)
         self._closing = threading.Event()
-        self._lock = threading.Lock()
-        self.served = 0
-        self.refused = 0
         group = ReentrantCallbackGroup()
         # a deep request queue: the default (keep last 10) drops requests of a burst
         # (many clients at once, or one client sending many) before they are taken
@@ -140,8 +137,6 @@ class ReliabilityNode(Node):
             self.seconds_per_run = 0.5 * (self.seconds_per_run + elapsed_s / runs)
 
     def _refused(self, what: str, message: str) -> None:
-        with self._lock:
-            self.refused += 1
         self.get_logger().warning(f"{what} refused: {message}", throttle_duration_sec=2.0)
 
     # -- services ----------------------------------------------------------------------
@@ -162,8 +157,6 @@ class ReliabilityNode(Node):
         except Exception as exc:  # the library refused (ValueError) or failed: answer, keep serving
             self._refused("evaluate_reliability", f"{type(exc).__name__}: {exc}")
             return fill(response, answers.refusal_reliability_fields(f"evaluation failed: {exc}", query.method))
-        with self._lock:
-            self.served += 1
         return fill(response, fields)
 
     async def _on_evaluate_designs(self, request, response):
@@ -194,8 +187,6 @@ class ReliabilityNode(Node):
         response.elapsed_s = elapsed_s
         what = "objectives" + (f" and {query.reliability.method} reliability" if query.compute_reliability else "")
         response.message = f"{len(records)} designs: {what} in {response.elapsed_s:.3f} s"
-        with self._lock:
-            self.served += 1
         self.get_logger().debug(response.message)
         return response
 

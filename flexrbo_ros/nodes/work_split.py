@@ -111,7 +111,6 @@ class Gather:
         self.lost: set[str] = set()
         self._tokens = itertools.count(1)
         self._attempts: dict[int, _Attempt] = {}
-        self._initial: list[Assignment] = []
         self.error: str | None = None
         self.events: list[str] = []  #: human-readable log of retries and backups
         self.prior_time_per_item = prior_time_per_item
@@ -297,9 +296,3 @@ class Gather:
                 if a.outcome == "done":
                     out[a.assignment.server] = out.get(a.assignment.server, 0) + a.assignment.size
         return out
-
-
-def concat_results(parts: Iterable[Sequence[Any]]) -> list[Any]:
-    """Flatten the per-chunk result lists (design order)."""
-    return [item for part in parts for item in part]
-

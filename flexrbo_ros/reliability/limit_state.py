@@ -327,10 +327,3 @@ def beta_tolerance(ls: ManipulatorLimitState, results: list[FormResult], step: f
     out[k] = (np.linalg.norm(U, axis=1) * FORM_DEFAULTS["stationarity_tol"]
               + FORM_DEFAULTS["tol"] * ls.limit / np.linalg.norm(grad, axis=1))
     return out
-
-
-def timed_design_reliability(*args, **kwargs) -> tuple[list[Result], float]:
-    """:func:`design_reliability` and its wall time [s] (for the CLI and the benches)."""
-    t = time.perf_counter()
-    out = design_reliability(*args, **kwargs)
-    return out, time.perf_counter() - t
