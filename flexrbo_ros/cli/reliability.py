@@ -12,7 +12,7 @@ import time
 
 from .common import (CLIError, add_design_argument, add_model_arguments, design_from_args, model_parameters,
                      print_json, print_table, reliability_rows)
-from .options import add_option, add_options, integer
+from .options import add_options, integer
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

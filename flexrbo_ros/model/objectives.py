@@ -23,10 +23,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from . import manoeuvre as mv
 from .dynamics import MeanSystem, build_system, hub_torque
 from .modal import modes
-from .quantities import QUANTITY_UNITS  # noqa: F401 - Table 1, with the quantities
 from .parameters import ManipulatorParameters, ParameterError, resolve_params, validate_designs, within_bounds
 from .section import area, second_moment
 from .uncertainty import UncertaintyModel, standard_normal_samples

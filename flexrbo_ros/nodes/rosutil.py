@@ -13,14 +13,11 @@ typed declarations, ``add_post_set_parameters_callback``).
 
 from __future__ import annotations
 
-import array
 import math
 import os
 import sys
-import time
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
-import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.exceptions import ParameterException, ParameterUninitializedException

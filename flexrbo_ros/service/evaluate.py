@@ -31,8 +31,6 @@ SELECTIVE = ("mass", "actuator_power", "sigma_omega1", "static_tip_deflection", 
 def seconds_per_run(params: ManipulatorParameters, rows: int = 2000) -> float:
     """[s] this process's cost of one linear model run of the limit state, measured on
     ``rows`` samples of the nominal design (what the request time limit predicts with)."""
-    import numpy as np
-
     from flexrbo_ros.model.dynamics import tip_vibration
     from flexrbo_ros.model.uncertainty import UncertaintyModel, standard_normal_samples
 

@@ -500,7 +500,7 @@ def render_fig4(study: Study) -> str:
     seen: dict[str, ReadingResult] = {}
     for r in study.results:
         seen.setdefault(r.reading.hub, r)
-    rows = [[f"paper", f"{OMEGA[0]:.2f}", f"{OMEGA[1]:.2f}", f"{OMEGA[1] / OMEGA[0]:.2f}", ""]]
+    rows = [["paper", f"{OMEGA[0]:.2f}", f"{OMEGA[1]:.2f}", f"{OMEGA[1] / OMEGA[0]:.2f}", ""]]
     rows += [[f"{hub} hub", f"{r.omega[0]:.2f}", f"{r.omega[1]:.2f}", f"{r.omega[1] / r.omega[0]:.2f}",
               f"{r.fig4_distance:.3f}"] for hub, r in seen.items()]
     return _table(["Table 5's design", "omega_1 [rad/s]", "omega_2 [rad/s]", "ratio", "mean rel. err."], rows)
