@@ -107,15 +107,14 @@ def actuator_power(designs, params: ManipulatorParameters | None = None, mean: M
     return np.max(hub_torque(mean.system, mean.response, t) * mean.response.hub_rate(t), axis=1)
 
 
-def sigma_omega1(
-    designs,
-    params: ManipulatorParameters | None = None,
-    *,
-    n_samples: int = 100,
-    seed: int = 0,
-    uncertainty: str = "lumped",
-    method: str = "samples",
-) -> np.ndarray:
+def _omega1_at(x: np.ndarray, params: ManipulatorParameters, u: np.ndarray, uncertainty: str) -> np.ndarray:
+    """omega_1 [rad/s] of each of the K designs ``x`` at each row of ``u``, (K, len(u))."""
+    w = natural_frequencies(np.repeat(x, len(u), axis=0), params, np.tile(u, (len(x), 1)), uncertainty=uncertainty, n=1)
+    return w.reshape(len(x), len(u))
+
+
+def sigma_omega1(designs, params: ManipulatorParameters | None = None, *, n_samples: int = 100, seed: int = 0,
+                 uncertainty: str = "lumped", method: str = "samples") -> np.ndarray:
     """f3: standard deviation of omega_1 [rad/s] over x_u, (K,).
 
     ``samples``: sample standard deviation (ddof=1) over ``n_samples`` LHS points, the
@@ -125,18 +124,15 @@ def sigma_omega1(
     if method not in SIGMA_METHODS:
         raise ParameterError(f"sigma method must be one of {SIGMA_METHODS}, got {method!r}")
     x = validate_designs(designs, params)
-    K = x.shape[0]
     dim = UncertaintyModel(params, uncertainty).dim
     if method == "samples":
         if not isinstance(n_samples, (int, np.integer)) or n_samples < 2:
             raise ParameterError(f"n_s must be an integer >= 2, got {n_samples!r}")
         u = standard_normal_samples(int(n_samples), dim, seed)
-        w = natural_frequencies(np.repeat(x, len(u), axis=0), params, np.tile(u, (K, 1)), uncertainty=uncertainty, n=1)
-        return w.reshape(K, len(u)).std(axis=1, ddof=1)
+        return _omega1_at(x, params, u, uncertainty).std(axis=1, ddof=1)
     step = 1e-3
     u = np.concatenate([step * np.eye(dim), -step * np.eye(dim)])
-    w = natural_frequencies(np.repeat(x, len(u), axis=0), params, np.tile(u, (K, 1)), uncertainty=uncertainty, n=1)
-    w = w.reshape(K, 2, dim)
+    w = _omega1_at(x, params, u, uncertainty).reshape(len(x), 2, dim)
     grad = (w[:, 0] - w[:, 1]) / (2 * step)
     return np.linalg.norm(grad, axis=1)
 
@@ -149,16 +145,8 @@ def operational_constraints(static_tip_deflection, omega1, limits) -> tuple[np.n
     return y_t - limits.static_deflection, limits.min_frequency - np.asarray(omega1, dtype=float)
 
 
-def evaluate(
-    designs,
-    params: ManipulatorParameters | None = None,
-    *,
-    sigma_samples: int = 100,
-    seed: int = 0,
-    uncertainty: str = "lumped",
-    sigma_method: str = "samples",
-    mean: MeanSystem | None = None,
-) -> Objectives:
+def evaluate(designs, params: ManipulatorParameters | None = None, *, sigma_samples: int = 100, seed: int = 0,
+             uncertainty: str = "lumped", sigma_method: str = "samples", mean: MeanSystem | None = None) -> Objectives:
     """Every Table 1 quantity (but the reliability) of K designs in one batch.
 
     Parameters
