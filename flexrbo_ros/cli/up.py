@@ -19,6 +19,7 @@ with the same domain id and a discovery range that reaches them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import signal
@@ -192,31 +193,20 @@ class Suite:
         if self._stopped:
             return {n.name: (n.proc.returncode if n.proc else None) for n in self.nodes}
         self._stopped = True
-        for n in self.nodes:
-            if n.proc is not None and n.proc.poll() is None:
-                try:
+        started = [n for n in self.nodes if n.proc is not None]
+        for n in started:
+            if n.proc.poll() is None:
+                with contextlib.suppress(ProcessLookupError):
                     os.killpg(n.proc.pid, signal.SIGINT)
-                except ProcessLookupError:
-                    pass
         deadline = time.monotonic() + grace
-        for n in self.nodes:
-            if n.proc is None:
-                continue
-            try:
+        for n in started:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 n.proc.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                pass
-        for n in self.nodes:
-            if n.proc is None:
-                continue
-            try:
+        for n in started:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
                 os.killpg(n.proc.pid, signal.SIGKILL)  # stragglers, and anything they started
-            except (ProcessLookupError, PermissionError):
-                pass
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 n.proc.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                pass
             n.exited.wait(2.0)
         return {n.name: n.proc.returncode if n.proc else None for n in self.nodes}
 
