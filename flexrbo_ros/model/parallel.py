@@ -3,10 +3,9 @@
 A row of :func:`flexrbo_ros.model.dynamics.tip_vibration` never depends on the other
 rows of its call (linear or nonlinear), so a large call can be cut into blocks evaluated
 in threads. numpy releases the GIL inside its array loops, which is where a large call
-spends its time: measured here on 2 cores, 15,000 rows take 0.45 s in 2 threads against
-0.89 s in one, 1,200 rows 41 against 77 ms, 150 rows 10 against 14 ms; below ~128 rows a
-block costs more in overhead than it gains, so smaller calls are not cut. The results are
-the same bits whatever the number of threads (``tests/model/test_parallel.py``).
+spends its time; below :data:`MIN_ROWS_PER_THREAD` rows a block costs more in overhead
+than it gains, so smaller calls are not cut. The results are the same bits whatever the
+number of threads (``tests/model/test_parallel.py``).
 
 How many threads: ``threads=`` of the call, else the process default
 :func:`set_threads`, else the environment variable ``FLEXRBO_THREADS``, else the CPUs

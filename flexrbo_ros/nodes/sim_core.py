@@ -36,7 +36,7 @@ With ``random_parameters`` each run draws the uncertain inputs ``u`` (D9/D10) fr
 Without random inputs and without torque commands every run is the same (same design,
 same start from rest, same torque), so with ``reuse_runs`` (default) the states of the
 first such run are kept and later runs replay them instead of integrating again: the
-same bits at a fraction of the CPU (a run at 1 ms steps integrates at ~19 % of a core).
+same bits at a fraction of the CPU.
 A torque command during a replay switches the rest of that run back to integration.
 
 No rclpy here: :mod:`.simulator_node` calls :meth:`SimulatorCore.advance` from a timer and
