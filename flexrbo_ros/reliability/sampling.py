@@ -242,14 +242,20 @@ def monte_carlo_batch(g_batch: GBatch, K: int, dim: int, samples: int, *, seed=0
     return _evaluate_stacked(g_batch, K, samples, _draws(make, seeds, shared), finish, batch_rows)
 
 
+def _failed(vals: np.ndarray) -> tuple[np.ndarray, int, int]:
+    """Which samples fail (``g < 0``; a non-finite value counts as a failure), how many
+    fail, and how many of the values are non-finite."""
+    bad = ~np.isfinite(vals)
+    failed = bad | (vals < 0.0)
+    return failed, int(np.count_nonzero(failed)), int(np.count_nonzero(bad))
+
+
 def _monte_carlo_result(u: np.ndarray, vals: np.ndarray, method: str, seed, calls: int,
                         max_cov: float) -> SamplingResult:
     """The failure fraction of the samples ``u`` (values ``vals``; a non-finite value
     counts as a failure), its Wilson interval and coefficient of variation."""
     samples = len(vals)
-    bad = ~np.isfinite(vals)
-    failed = bad | (vals < 0.0)
-    failures = int(np.count_nonzero(failed))
+    failed, failures, nonfinite = _failed(vals)
     pf = failures / samples
     se = math.sqrt(pf * (1.0 - pf) / samples)
     rarer = min(failures, samples - failures)
@@ -257,7 +263,7 @@ def _monte_carlo_result(u: np.ndarray, vals: np.ndarray, method: str, seed, call
     finding = (sampling_phrase("cov", cov=cov) if rarer else
                sampling_phrase("no rarer", side="failed" if failures == 0 else "safe"))
     status, message = _verdict(method=method, failures=failures, samples=samples, finding=finding,
-                               nonfinite=int(np.count_nonzero(bad)), informative=True, few="", cov=cov,
+                               nonfinite=nonfinite, informative=True, few="", cov=cov,
                                max_cov=max_cov)
     return _sampling_result(pf=pf, se=se, ci=wilson_interval(failures, samples), ci_method="wilson",
                             design_point=_most_probable(u, failed), n=samples, failures=failures, calls=calls,
@@ -347,9 +353,7 @@ def _importance_result(v: np.ndarray, vals: np.ndarray, c: np.ndarray, target: s
     ``v`` around the centre ``c`` (a non-finite value counts as a failure), its normal
     interval and coefficient of variation."""
     samples = len(vals)
-    bad = ~np.isfinite(vals)
-    failed = bad | (vals < 0.0)
-    failures = int(np.count_nonzero(failed))
+    failed, failures, nonfinite = _failed(vals)
     counted = failed if target == "failure" else ~failed
     log_w = 0.5 * float(c @ c) - v @ c
     hits = int(np.count_nonzero(counted))
@@ -369,7 +373,7 @@ def _importance_result(v: np.ndarray, vals: np.ndarray, c: np.ndarray, target: s
         finding = sampling_phrase("is cov", target=target, cov=cov)
     few = "" if hits >= IS_MIN_HITS else sampling_phrase("few", hits=hits, target=target, min_hits=IS_MIN_HITS)
     status, message = _verdict(method="is", failures=failures, samples=samples, finding=finding,
-                               nonfinite=int(np.count_nonzero(bad)), informative=hits > 0 and p > 0.0, few=few,
+                               nonfinite=nonfinite, informative=hits > 0 and p > 0.0, few=few,
                                cov=cov, max_cov=max_cov)
     return _sampling_result(pf=pf, se=se, ci=ci, ci_method="normal", design_point=_most_probable(v, failed),
                             n=samples, failures=failures, calls=calls, method="is", seed=seed, status=status,
