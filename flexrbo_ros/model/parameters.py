@@ -345,11 +345,6 @@ class Design:
     def to_array(self) -> np.ndarray:
         return np.array([self.hub_inertia, self.thickness, self.width])
 
-    @property
-    def within_bounds(self) -> bool:
-        """Whether x_d lies inside Table 6's bounds (evaluation outside them is allowed)."""
-        return within_bounds(self.to_array()[None])[0]
-
 
 #: [kg m^2] largest hub inertia taken as physical (Table 6's bounds: 5e-6 .. 5e-5)
 MAX_HUB_INERTIA = 100.0
