@@ -25,7 +25,8 @@ import argparse
 import json
 import sys
 
-from flexrbo_ros.cli.common import CLIError, add_design_argument, print_json, print_table, reliability_rows, seconds
+from flexrbo_ros.cli.common import (CLIError, add_design_argument, check_form_samples, print_json, print_table,
+                                    reliability_rows, seconds)
 from flexrbo_ros.cli.options import add_option, given
 
 REFUSED = 1
@@ -95,8 +96,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _reliability(args, suite) -> int:
     from flexrbo_ros.service.declarations import RELIABILITY_REQUEST
 
-    if args.method == "form" and args.samples:
-        raise CLIError("--samples is for --method mcs, lhs or is; FORM does not sample")
+    check_form_samples(args.method, bool(args.samples))  # 0: the field left empty
     rec, server = suite.evaluate_reliability(args.design, server=args.server, timeout=args.timeout,
                                              **given(args, RELIABILITY_REQUEST))
     if args.json:
@@ -111,8 +111,7 @@ def _reliability(args, suite) -> int:
 def _designs(args, suite) -> int:
     from flexrbo_ros.service.declarations import DESIGNS_REQUEST, QUANTITIES
 
-    if args.method == "form" and args.samples:
-        raise CLIError("--samples is for --method mcs, lhs or is; FORM does not sample")
+    check_form_samples(args.method, bool(args.samples))  # 0: the field left empty
     fields = given(args, DESIGNS_REQUEST.without("skip_infeasible_reliability"))
     recs, message, server = suite.evaluate_designs(args.design, server=args.server, timeout=args.timeout, **fields)
     if args.json:

@@ -32,6 +32,12 @@ def seconds(text: str) -> float:
     return v
 
 
+def check_form_samples(method: str, sampled: bool) -> None:
+    """One error for ``--samples`` given (``sampled``) with ``--method form``."""
+    if method == "form" and sampled:
+        raise CLIError("--samples is for --method mcs, lhs or is; FORM does not sample")
+
+
 def add_design_argument(parser: argparse.ArgumentParser, required: bool = True, **kwargs: Any) -> None:
     parser.add_argument("--design", nargs=3, type=float, metavar=("I_M1", "H", "B"), required=required,
                         help=kwargs.pop("help", "design x_d: hub inertia I_m1 [kg m^2], link thickness h [m], "

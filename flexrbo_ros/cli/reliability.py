@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from .common import (CLIError, add_design_argument, add_model_arguments, design_from_args, model_parameters,
-                     print_json, print_table, reliability_rows)
+from .common import (CLIError, add_design_argument, add_model_arguments, check_form_samples, design_from_args,
+                     model_parameters, print_json, print_table, reliability_rows)
 from .options import add_options, integer
 
 
@@ -27,8 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace) -> None:
-    if args.samples is not None and args.method == "form":
-        raise CLIError("--samples is for --method mcs, lhs or is; FORM does not sample")
+    check_form_samples(args.method, args.samples is not None)
     if args.max_evaluations is not None and args.method not in ("form", "is"):
         raise CLIError("--max-evaluations is a FORM budget (--method form or is)")
 
