@@ -189,8 +189,8 @@ def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, OSError, MemoryError, ParameterException) as exc:  # bad parameters, an unreadable file
-        print(f"{os.path.basename(argv[0]) if argv else 'node'}: error: {type(exc).__name__ + ': ' if isinstance(exc, (MemoryError, ParameterException)) else ''}"
-              f"{str(exc).splitlines()[0] if str(exc) else ''}", file=sys.stderr)
+        kind = type(exc).__name__ + ": " if isinstance(exc, (MemoryError, ParameterException)) else ""
+        print(f"{prog}: error: {kind}{str(exc).splitlines()[0] if str(exc) else ''}", file=sys.stderr)
         code = 2
     finally:
         try:
