@@ -6,6 +6,7 @@ one, never a partial write.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -44,10 +45,8 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, mode: int | None = 
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException as exc:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
         if isinstance(exc, OSError) and exc.errno is not None:
             raise OSError(exc.errno, f"cannot write {path}: {exc.strerror}") from None
         raise
@@ -56,9 +55,8 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes, mode: int | None = 
     except OSError:
         return
     try:
-        os.fsync(dfd)
-    except OSError:
-        pass
+        with contextlib.suppress(OSError):
+            os.fsync(dfd)
     finally:
         os.close(dfd)
 
