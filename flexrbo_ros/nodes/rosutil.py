@@ -13,14 +13,11 @@ typed declarations, ``add_post_set_parameters_callback``).
 
 from __future__ import annotations
 
-import array
 import math
 import os
 import sys
-import time
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
-import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
@@ -192,8 +189,8 @@ def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, OSError, MemoryError, ParameterException) as exc:  # bad parameters, an unreadable file
-        print(f"{os.path.basename(argv[0]) if argv else 'node'}: error: {type(exc).__name__ + ': ' if isinstance(exc, (MemoryError, ParameterException)) else ''}"
-              f"{str(exc).splitlines()[0] if str(exc) else ''}", file=sys.stderr)
+        kind = type(exc).__name__ + ": " if isinstance(exc, (MemoryError, ParameterException)) else ""
+        print(f"{prog}: error: {kind}{str(exc).splitlines()[0] if str(exc) else ''}", file=sys.stderr)
         code = 2
     finally:
         try:
