@@ -34,6 +34,11 @@ DISCOVERY_WAIT = 15.0
 SERVER_GONE_S = 3.0
 #: [s] longest wait inside one spin of the client's loops (Ctrl-C is handled between them)
 SPIN_PERIOD = 0.2
+#: [s] spun between finding the action server and sending it a goal: the server must
+#: discover this client's response reader too, and Fast DDS drops a response whose reader
+#: has not matched within 100 ms (rmw_fastrtps), so a goal sent at once to a loaded
+#: server can be accepted and run while its acceptance never reaches the client
+ACTION_SETTLE_S = 1.0
 
 
 def local_discovery_default(env: dict | None = None) -> dict:
@@ -249,6 +254,7 @@ class SuiteClient:
         client = ActionClient(self.node, Optimise, name)
         if not self.spin_until(client.server_is_ready, timeout if timeout > 0 else 60.0):
             raise NoAnswer(f"action server {name} not available (is 'flexrbo up' running in this ROS domain?)")
+        self.spin_until(lambda: False, ACTION_SETTLE_S)
         handle = self._send(client, fill(Optimise.Goal(), checked(goal)), on_feedback, cancel_after_generation)
         if on_accepted is not None:
             on_accepted(handle)

@@ -20,6 +20,7 @@ import pytest
 from _nodeutil import RosClient, design_msg, nodes  # noqa: F401  (nodes is a fixture)
 from test_optimiser_nodes import ACTION
 
+from flexrbo_ros.client.suite import ACTION_SETTLE_S
 from flexrbo_ros.model.parameters import ManipulatorParameters
 from flexrbo_ros.reliability.limit_state import design_reliability
 
@@ -130,6 +131,7 @@ def _send_goals(c: RosClient, goals) -> list:
 
     client = ActionClient(c.node, Optimise, ACTION)
     assert c.spin_until(client.server_is_ready, 30)
+    c.spin_until(lambda: False, ACTION_SETTLE_S)  # the server must find this client's reader too
     results = []
     for goal in goals:
         fut = client.send_goal_async(goal)

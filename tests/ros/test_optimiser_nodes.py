@@ -13,6 +13,7 @@ import time
 
 from _nodeutil import RosClient, cli_argv, node_argv, nodes  # noqa: F401  (nodes is a fixture)
 
+from flexrbo_ros.client.suite import ACTION_SETTLE_S
 from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
 from flexrbo_ros.optimisation.evaluation import EvaluationSettings, InProcessEvaluator
 from flexrbo_ros.optimisation.output import result_json
@@ -57,6 +58,7 @@ class _Run:
         self.feedback = []
         self.client = ActionClient(c.node, Optimise, ACTION)
         assert c.spin_until(self.client.server_is_ready, 30)
+        c.spin_until(lambda: False, ACTION_SETTLE_S)  # see ACTION_SETTLE_S: the server must find our reader too
         fut = self.client.send_goal_async(goal, feedback_callback=lambda m: self.feedback.append(m.feedback))
         assert c.spin_until(fut.done, 30)
         self.handle = fut.result()
