@@ -22,7 +22,7 @@ from . import parallel
 from .fem import Matrices, assemble
 from .linear_response import LinearResponse
 from .modal import Modes, modal_damping_ratios, modes
-from .parameters import FIDELITIES, ManipulatorParameters, ParameterError, resolve_params, validate_designs
+from .parameters import FIDELITIES, ManipulatorParameters, ParameterError, check_choice, resolve_params, validate_designs
 from .uncertainty import Properties, UncertaintyModel
 
 NONLINEAR_CHUNK = 256  #: samples integrated together (time histories held in memory)
@@ -177,8 +177,7 @@ class MeanSystem:
 
 
 def _check_fidelity(fidelity: str) -> None:
-    if fidelity not in FIDELITIES:
-        raise ParameterError(f"fidelity must be one of {FIDELITIES}, got {fidelity!r}")
+    check_choice("fidelity", fidelity, FIDELITIES)
 
 
 def _keyword_options(fn, skip: tuple[str, ...]) -> tuple[str, ...]:

@@ -25,7 +25,7 @@ import numpy as np
 
 from .dynamics import MeanSystem, build_system, hub_torque
 from .modal import modes
-from .parameters import ManipulatorParameters, ParameterError, resolve_params, validate_designs, within_bounds
+from .parameters import ManipulatorParameters, ParameterError, check_choice, resolve_params, validate_designs, within_bounds
 from .section import area, second_moment
 from .uncertainty import UncertaintyModel, standard_normal_samples
 
@@ -121,8 +121,7 @@ def sigma_omega1(designs, params: ManipulatorParameters | None = None, *, n_samp
     same points for every design. ``first-order``: ``|grad_u omega_1|`` at u = 0 by
     central differences (exact for a linear response, cheap)."""
     params = resolve_params(params)
-    if method not in SIGMA_METHODS:
-        raise ParameterError(f"sigma method must be one of {SIGMA_METHODS}, got {method!r}")
+    check_choice("sigma method", method, SIGMA_METHODS)
     x = validate_designs(designs, params)
     dim = UncertaintyModel(params, uncertainty).dim
     if method == "samples":

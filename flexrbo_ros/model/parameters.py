@@ -34,6 +34,13 @@ class ParameterError(ValueError):
     """A non-finite or non-physical parameter value."""
 
 
+def check_choice(name: str, value, choices: tuple, error: type[ValueError] = ParameterError) -> None:
+    """The one rule of every named choice: ``value`` is one of ``choices``, else ``error``
+    says which ones are."""
+    if value not in choices:
+        raise error(f"{name} must be one of {choices}, got {value!r}")
+
+
 def _check_positive(owner: str, name: str, value: float, *, allow_zero: bool = False) -> None:
     if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool):
         raise ParameterError(f"{owner}.{name} must be a number, got {value!r}")
@@ -93,8 +100,7 @@ class Hub(_Validated):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.frequencies not in HUB_FREQUENCIES:
-            raise ParameterError(f"Hub.frequencies must be one of {HUB_FREQUENCIES}, got {self.frequencies!r}")
+        check_choice("Hub.frequencies", self.frequencies, HUB_FREQUENCIES)
 
 
 @dataclass(frozen=True)
@@ -122,8 +128,7 @@ class Link(_Validated):
         if (not isinstance(self.n_elements, (int, np.integer)) or isinstance(self.n_elements, bool)
                 or not 1 <= self.n_elements <= 200):
             raise ParameterError(f"Link.n_elements must be an integer in [1, 200], got {self.n_elements!r}")
-        if self.section not in SECTION_FORMULAS:
-            raise ParameterError(f"Link.section must be one of {SECTION_FORMULAS}, got {self.section!r}")
+        check_choice("Link.section", self.section, SECTION_FORMULAS)
 
 
 #: where the vibration measure delta is taken (D8): the whole motion or after the slew
@@ -169,8 +174,7 @@ class Manoeuvre(_Validated):
             raise ParameterError(f"Manoeuvre.profile must be cycloidal, bang-bang or sampled, got {self.profile!r}")
         if self.window not in WINDOWS:
             raise ParameterError(f"Manoeuvre.window must be motion or residual, got {self.window!r}")
-        if self.drive not in DRIVES:
-            raise ParameterError(f"Manoeuvre.drive must be one of {DRIVES}, got {self.drive!r}")
+        check_choice("Manoeuvre.drive", self.drive, DRIVES)
         if self.drive == "prescribed" and self.profile == "sampled":
             raise ParameterError("Manoeuvre.drive=prescribed needs a slew profile (cycloidal or bang-bang): a sampled "
                                  "torque prescribes no hub motion (apply it with manoeuvre.drive=feedforward)")
@@ -257,8 +261,7 @@ class Uncertainty(_Validated):
             raise ParameterError(f"Uncertainty.n_kl must be an integer in [1, 50], got {self.n_kl!r}")
         if self.field_domain not in ("element", "link"):
             raise ParameterError(f"Uncertainty.field_domain must be element or link, got {self.field_domain!r}")
-        if self.correlation not in CORRELATIONS:
-            raise ParameterError(f"Uncertainty.correlation must be one of {CORRELATIONS}, got {self.correlation!r}")
+        check_choice("Uncertainty.correlation", self.correlation, CORRELATIONS)
         if self.cov_youngs_modulus == self.cov_density == self.cov_tip_mass == 0.0:
             raise ParameterError("Uncertainty: at least one cov must be > 0 (with none, nothing is uncertain and the "
                                  "reliability is 0 or 1: compare the deterministic delta with limits.vibration)")

@@ -31,7 +31,7 @@ from scipy.stats import norm, qmc
 
 from .fem import Mesh, mesh
 from .manoeuvre import rigid_inertia
-from .parameters import UNCERTAINTY_MODES, ManipulatorParameters, ParameterError
+from .parameters import UNCERTAINTY_MODES, ManipulatorParameters, ParameterError, check_choice
 from .random_field import KLExpansion, kl_expansion
 from ..seeding import generator
 from .section import area, second_moment
@@ -57,8 +57,7 @@ class UncertaintyModel:
     """Maps standard-normal points to physical inputs for a given parameter set."""
 
     def __init__(self, params: ManipulatorParameters, mode: str = "lumped"):
-        if mode not in UNCERTAINTY_MODES:
-            raise ParameterError(f"uncertainty mode must be one of {UNCERTAINTY_MODES}, got {mode!r}")
+        check_choice("uncertainty mode", mode, UNCERTAINTY_MODES)
         self.params = params
         self.mode = mode
         self.mesh = mesh(params.link.length, params.link.n_elements)

@@ -31,7 +31,7 @@ import numpy as np
 
 from flexrbo_ros.model.dynamics import FIDELITIES, MeanSystem, check_model_options, tip_vibration
 from flexrbo_ros.reliability.methods import DEFAULT_SAMPLES, METHODS, SAMPLING_METHODS
-from flexrbo_ros.model.parameters import ManipulatorParameters, validate_designs
+from flexrbo_ros.model.parameters import ManipulatorParameters, check_choice, validate_designs
 from flexrbo_ros.model.uncertainty import UNCERTAINTY_MODES, UncertaintyModel
 from flexrbo_ros.reliability.form import FORM_OPTIONS, check_options, form_batch
 from flexrbo_ros.reliability.result import FormResult, SamplingResult
@@ -83,10 +83,8 @@ class ManipulatorLimitState:
     def __init__(self, designs, params: ManipulatorParameters | None = None, *,
                  uncertainty: str = "lumped", fidelity: str = "linear",
                  model_options: Mapping[str, Any] | None = None, mean: MeanSystem | None = None):
-        if uncertainty not in UNCERTAINTY_MODES:
-            raise ValueError(f"uncertainty must be one of {UNCERTAINTY_MODES}, got {uncertainty!r}")
-        if fidelity not in FIDELITIES:
-            raise ValueError(f"fidelity must be one of {FIDELITIES}, got {fidelity!r}")
+        check_choice("uncertainty", uncertainty, UNCERTAINTY_MODES, error=ValueError)
+        check_choice("fidelity", fidelity, FIDELITIES, error=ValueError)
         self.params = params if params is not None else ManipulatorParameters()
         if not isinstance(self.params, ManipulatorParameters):
             raise TypeError("params must be a ManipulatorParameters")
@@ -248,8 +246,7 @@ def design_reliability(
     runs of that design (for ``is``: FORM's plus the samples; ``iterations`` is then
     FORM's).
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    check_choice("method", method, METHODS, error=ValueError)
     ls = limit_state if limit_state is not None else ManipulatorLimitState(
         designs, params, uncertainty=uncertainty, fidelity=fidelity, model_options=model_options, mean=mean)
     if method == "form" and samples is not None:
