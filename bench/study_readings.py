@@ -37,7 +37,7 @@ def _final(study, readings, population: int, generations: int, log) -> object:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--docs", action="store_true", help="the documented scale (about 15 min on 2 cores)")
+    ap.add_argument("--docs", action="store_true", help="the documented scale (about 18 min on 2 cores)")
     ap.add_argument("--out", type=Path, help="write the markdown here (default: print it)")
     ap.add_argument("--candidates", type=int, default=3, help="nearest well-posed readings run at full scale")
     ap.add_argument("--box", action="store_true",
