@@ -77,6 +77,32 @@ def test_service_answers_equal_in_process_answers(ros_env, nodes):
     assert got["coefficient_of_variation"] == ref.coefficient_of_variation and got["converged"] == ref.converged
 
 
+#: the readings of issue 16 other than the defaults, as a worker's model_overrides
+READING = ["manoeuvre.drive=prescribed", "uncertainty.correlation=independent"]
+
+
+def test_a_worker_with_other_readings_answers_as_the_library_with_them(ros_env, nodes):
+    from flexrbo_interfaces.srv import EvaluateDesigns, EvaluateReliability
+
+    nodes("reliability_node", env=ros_env, name="reliability_1", overrides=READING)
+    params = ManipulatorParameters().override(dict(o.split("=") for o in READING))
+    with RosClient(ros_env) as c:
+        rel = c.client(EvaluateReliability, f"{SERVER}/evaluate_reliability")
+        res = c.call(rel, EvaluateReliability.Request(design=design_msg(DESIGNS[0]), method="form", samples=0,
+                                                      seed=0, fidelity="linear", uncertainty="lumped"))
+        assert res.success, res.message
+        ref = design_reliability(DESIGNS[:1], params, method="form")[0]
+        assert res.reliability == ref.reliability and list(res.design_point_standard) == list(ref.design_point)
+        assert len(res.design_point_standard) == 3  # three independent inputs, not the default's one
+        assert res.reliability != design_reliability(DESIGNS[:1], ManipulatorParameters(), method="form")[0].reliability
+        des = c.client(EvaluateDesigns, f"{SERVER}/evaluate_designs")
+        res = c.call(des, EvaluateDesigns.Request(designs=[design_msg(x) for x in DESIGNS], compute_reliability=False,
+                                                  quantities=["actuator_power"]))
+        assert res.success, res.message
+        # a prescribed hub's power comes from the torque its motion takes (Eq. 9), per design
+        assert [o.actuator_power for o in res.objectives] == list(objectives.actuator_power(DESIGNS, params))
+
+
 def test_bad_request_flood_leaves_the_node_serving(ros_env, nodes):
     from flexrbo_interfaces.msg import Design
     from flexrbo_interfaces.srv import EvaluateDesigns, EvaluateReliability
