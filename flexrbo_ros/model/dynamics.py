@@ -26,6 +26,9 @@ from .parameters import FIDELITIES, ManipulatorParameters, ParameterError, check
 from .uncertainty import Properties, UncertaintyModel
 
 NONLINEAR_CHUNK = 256  #: samples integrated together (time histories held in memory)
+#: the options of :func:`tip_vibration` that cut a call into blocks (the others go to the
+#: peak search or the integrator)
+BLOCK_OPTIONS = ("chunk", "threads")
 
 
 @dataclass(frozen=True)
@@ -200,7 +203,7 @@ def model_options(fidelity: str) -> tuple[str, ...]:
 def check_model_options(fidelity: str, options) -> None:
     """One ParameterError naming the options ``tip_vibration`` does not take (its own
     ``chunk`` and ``threads``, and those of :func:`model_options`)."""
-    known = ("chunk", "threads", *model_options(fidelity))
+    known = (*BLOCK_OPTIONS, *model_options(fidelity))
     unknown = sorted(set(options) - set(known))
     if unknown:
         raise ParameterError(f"unknown {fidelity} model option{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} "

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from flexrbo_ros.model.dynamics import FIDELITIES, MeanSystem, check_model_options, tip_vibration
+from flexrbo_ros.model.dynamics import BLOCK_OPTIONS, FIDELITIES, MeanSystem, check_model_options, tip_vibration
 from flexrbo_ros.reliability.methods import DEFAULT_SAMPLES, METHODS, SAMPLING_METHODS
 from flexrbo_ros.model.parameters import ManipulatorParameters, check_choice, validate_designs
 from flexrbo_ros.model.uncertainty import UNCERTAINTY_MODES, UncertaintyModel
@@ -148,7 +148,8 @@ class ManipulatorLimitState:
         at_mean = np.zeros(len(u), bool) if self.mean is None else ~u.any(axis=1)
         out = np.empty(len(u))
         if at_mean.any():
-            out[at_mean] = self.mean.take(k_index[at_mean]).vibration(**self.model_options)
+            search = {k: v for k, v in self.model_options.items() if k not in BLOCK_OPTIONS}
+            out[at_mean] = self.mean.take(k_index[at_mean]).vibration(**search)
         rest = ~at_mean
         if rest.any():
             out[rest] = tip_vibration(self.designs[k_index[rest]], self.params, u[rest], uncertainty=self.uncertainty,

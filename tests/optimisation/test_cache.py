@@ -64,6 +64,14 @@ def test_reliability_with_the_shared_mean_point_is_the_same_bits_and_never_rebui
         np.testing.assert_array_equal(a.design_point, b.design_point)
 
 
+def test_the_shared_mean_point_takes_the_block_options_of_the_model():
+    # threads and chunk cut a call into blocks: the mean system's peak search takes neither
+    opts = {"threads": 1, "chunk": 5}
+    shared = design_reliability(X, P, mean=MeanSystem(X, P), model_options=opts)
+    alone = design_reliability(X, P, model_options=opts)
+    assert [(a.beta, a.evaluations) for a in shared] == [(b.beta, b.evaluations) for b in alone]
+
+
 def test_a_cached_answer_is_the_bits_of_the_design_computed_alone():
     cache = DesignCache()
     full = evaluate_population(X, REPORTED, P, S, cache=cache)
