@@ -270,3 +270,10 @@ def yaml_lines(options: Iterable[Option], indent: int = 4) -> list[str]:
         note += "; read-only" if o.read_only else ""
         out.append(f"{pad}{o.name}: {yaml_value(o.default)}  # {note}")
     return out
+
+
+def check_choice(name: str, value, choices: tuple, error: type[ValueError] = ValueError) -> None:
+    """The one rule of every named choice: ``value`` is one of ``choices``, else ``error``
+    says which ones are."""
+    if value not in choices:
+        raise error(f"{name} must be one of {choices}, got {value!r}")

@@ -10,11 +10,14 @@ section here is ``h = 0.003 m, b = 0.020 m``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 import numpy as np
+
+from flexrbo_ros.options import check_choice as _check_choice
 
 #: Names of the design variables x_d, in order (paper Sect. 3).
 DESIGN_NAMES = ("hub_inertia", "thickness", "width")
@@ -34,11 +37,8 @@ class ParameterError(ValueError):
     """A non-finite or non-physical parameter value."""
 
 
-def check_choice(name: str, value, choices: tuple, error: type[ValueError] = ParameterError) -> None:
-    """The one rule of every named choice: ``value`` is one of ``choices``, else ``error``
-    says which ones are."""
-    if value not in choices:
-        raise error(f"{name} must be one of {choices}, got {value!r}")
+#: :func:`flexrbo_ros.options.check_choice` raising ParameterError, the model's error
+check_choice = functools.partial(_check_choice, error=ParameterError)
 
 
 def _check_positive(owner: str, name: str, value: float, *, allow_zero: bool = False) -> None:
@@ -136,6 +136,10 @@ WINDOWS = ("motion", "residual")
 #: how the hub is driven through the slew (D7): the paper's "the torque tau_1 is applied
 #: (see Fig. 4b)" (Sect. 4.1) with Fig. 4b lost reads either way
 DRIVES = ("feedforward", "prescribed")
+#: slew profiles (D7): smooth, bang-bang, or a sampled torque history
+PROFILES = ("cycloidal", "bang-bang", "sampled")
+#: damping models: none, one modal ratio, or Rayleigh
+DAMPING_KINDS = ("none", "modal", "rayleigh")
 
 
 @dataclass(frozen=True)
@@ -170,10 +174,8 @@ class Manoeuvre(_Validated):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.profile not in ("cycloidal", "bang-bang", "sampled"):
-            raise ParameterError(f"Manoeuvre.profile must be cycloidal, bang-bang or sampled, got {self.profile!r}")
-        if self.window not in WINDOWS:
-            raise ParameterError(f"Manoeuvre.window must be motion or residual, got {self.window!r}")
+        check_choice("Manoeuvre.profile", self.profile, PROFILES)
+        check_choice("Manoeuvre.window", self.window, WINDOWS)
         check_choice("Manoeuvre.drive", self.drive, DRIVES)
         if self.drive == "prescribed" and self.profile == "sampled":
             raise ParameterError("Manoeuvre.drive=prescribed needs a slew profile (cycloidal or bang-bang): a sampled "
@@ -209,8 +211,7 @@ class Damping(_Validated):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.kind not in ("none", "modal", "rayleigh"):
-            raise ParameterError(f"Damping.kind must be none, modal or rayleigh, got {self.kind!r}")
+        check_choice("Damping.kind", self.kind, DAMPING_KINDS)
         if self.zeta >= 1:
             raise ParameterError("Damping.zeta must be < 1 (underdamped modes)")
 
@@ -229,6 +230,8 @@ class Limits(_Validated):
 
 #: how the uncertain inputs of Eq. 19 share their standard normal variables (D9)
 CORRELATIONS = ("independent", "common")
+#: the domain Omega_x of the KL fields (D10): one element (the paper's) or the whole link
+FIELD_DOMAINS = ("element", "link")
 
 
 @dataclass(frozen=True)
@@ -259,8 +262,7 @@ class Uncertainty(_Validated):
         super().__post_init__()
         if not isinstance(self.n_kl, (int, np.integer)) or isinstance(self.n_kl, bool) or not 1 <= self.n_kl <= 50:
             raise ParameterError(f"Uncertainty.n_kl must be an integer in [1, 50], got {self.n_kl!r}")
-        if self.field_domain not in ("element", "link"):
-            raise ParameterError(f"Uncertainty.field_domain must be element or link, got {self.field_domain!r}")
+        check_choice("Uncertainty.field_domain", self.field_domain, FIELD_DOMAINS)
         check_choice("Uncertainty.correlation", self.correlation, CORRELATIONS)
         if self.cov_youngs_modulus == self.cov_density == self.cov_tip_mass == 0.0:
             raise ParameterError("Uncertainty: at least one cov must be > 0 (with none, nothing is uncertain and the "

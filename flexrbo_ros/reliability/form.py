@@ -61,7 +61,13 @@ from flexrbo_ros.reliability.hlrf import (PROJECTION_BELOW, PROJECTION_MAX, SPEC
                                           SPECULATIVE_TRIALS)
 from flexrbo_ros.reliability.result import FormResult
 from flexrbo_ros.reliability.status import FormStatus, form_message, form_phrase, vector_text
+from flexrbo_ros.options import check_choice
 from flexrbo_ros.seeding import generator
+
+#: the FORM variants: HL-RF and improved HL-RF (with a line search)
+FORM_METHODS = ("hlrf", "ihlrf")
+#: finite-difference schemes of the gradient
+FD_SCHEMES = ("forward", "central")
 
 __all__ = ["form", "form_batch", "FORM_OPTIONS", "check_options", "FormOptions"]
 
@@ -91,10 +97,8 @@ def _options(method: str, tol: float, stationarity_tol: float, max_iterations: i
              line_search_points: int, g_scale: float | None, step_tol: float,
              recentre: bool, beta_max: float | None, speculative: bool = False,
              projection: bool = False) -> FormOptions:
-    if method not in ("hlrf", "ihlrf"):
-        raise ValueError(f"method must be 'hlrf' or 'ihlrf', not {method!r}")
-    if fd_scheme not in ("forward", "central"):
-        raise ValueError(f"fd_scheme must be 'forward' or 'central', not {fd_scheme!r}")
+    check_choice("method", method, FORM_METHODS)
+    check_choice("fd_scheme", fd_scheme, FD_SCHEMES)
     for name, value in (("tol", tol), ("stationarity_tol", stationarity_tol), ("fd_step", fd_step)):
         if not (_real(name, value) > 0 and math.isfinite(value)):
             raise ValueError(f"{name} must be positive and finite, not {value!r}")

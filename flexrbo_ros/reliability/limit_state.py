@@ -33,7 +33,7 @@ from flexrbo_ros.model.dynamics import BLOCK_OPTIONS, FIDELITIES, MeanSystem, ch
 from flexrbo_ros.reliability.methods import DEFAULT_SAMPLES, METHODS, SAMPLING_METHODS
 from flexrbo_ros.model.parameters import ManipulatorParameters, check_choice, validate_designs
 from flexrbo_ros.model.uncertainty import UNCERTAINTY_MODES, UncertaintyModel
-from flexrbo_ros.reliability.form import FORM_OPTIONS, check_options, form_batch
+from flexrbo_ros.reliability.form import FORM_METHODS, FORM_OPTIONS, check_options, form_batch
 from flexrbo_ros.reliability.result import FormResult, SamplingResult
 from flexrbo_ros.reliability.sampling import DEFAULT_MAX_COV, importance_sampling_batch, monte_carlo_batch
 from flexrbo_ros.reliability.status import SamplingStatus, sampling_message, sampling_phrase
@@ -271,7 +271,7 @@ def design_reliability(
         raise ValueError("the FORM variant is given as form_method ('ihlrf' or 'hlrf')")
     check_options({("method" if k == "form_method" else k): v for k, v in form_options.items()},
                   "design_reliability", renamed={"method": "form_method"})
-    if form_options.get("form_method", "ihlrf") not in ("ihlrf", "hlrf"):
+    if form_options.get("form_method", "ihlrf") not in FORM_METHODS:
         raise ValueError(f"form_method must be 'ihlrf' or 'hlrf', not {form_options['form_method']!r}")
     opts = ls.form_options
     if "form_method" in form_options:

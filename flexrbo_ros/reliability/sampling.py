@@ -29,6 +29,7 @@ from scipy.stats import norm
 from flexrbo_ros.reliability.checks import GBatch, count, limit_state_values, problem_points, problem_seeds
 from flexrbo_ros.reliability.result import SamplingResult
 from flexrbo_ros.reliability.status import SamplingStatus, sampling_message, sampling_phrase
+from flexrbo_ros.options import check_choice
 from flexrbo_ros.seeding import generator
 
 __all__ = [
@@ -43,6 +44,8 @@ __all__ = [
 Z95 = float(norm.ppf(0.975))
 #: default maximum number of rows per call of the limit state in the batch functions
 DEFAULT_BATCH_ROWS = 1 << 18
+#: how the standard-normal samples are drawn: Latin hypercube or plain random
+SAMPLINGS = ("lhs", "random")
 #: default largest coefficient of variation of a converged estimate (OpenTURNS' default
 #: MaximumCoefficientOfVariation of its simulation algorithms is the same 0.1)
 DEFAULT_MAX_COV = 0.1
@@ -224,8 +227,7 @@ def monte_carlo_batch(g_batch: GBatch, K: int, dim: int, samples: int, *, seed=0
     ``min(K * samples, 2**18)``). ``seed``: one value (the same samples for every problem,
     so result k equals ``monte_carlo(g_k, dim, samples, seed=seed)``) or K values.
     """
-    if sampling not in ("lhs", "random"):
-        raise ValueError(f"sampling must be 'lhs' or 'random', not {sampling!r}")
+    check_choice("sampling", sampling, SAMPLINGS)
     K, dim, samples = _check_dims(K, dim, samples)
     max_cov = _check_max_cov(max_cov)
     batch_rows = _check_batch_size(batch_size) or min(max(K * samples, 1), DEFAULT_BATCH_ROWS)
