@@ -125,16 +125,16 @@ class ReliabilityNode(Node):
     def _log_if_long(self, what: str, q: queries.ReliabilityQuery) -> None:
         """Say when a sampling request of at least LONG_REQUEST model runs starts (an
         operator sees why the worker is busy)."""
-        runs = len(q.designs) * (q.samples or 0)
-        if runs >= LONG_REQUEST:
+        if q.sample_runs >= LONG_REQUEST:
             self.get_logger().info(f"{what}: started {len(q.designs)} design(s) x {q.samples} {q.method} samples")
 
     def _observed(self, q: queries.ReliabilityQuery, elapsed_s: float) -> None:
-        """Follow the model's cost per run with what large linear sampling requests take
-        here (the start-up measure may have met a busier or a quieter machine)."""
-        runs = len(q.designs) * (q.samples or 0)
-        if runs >= OBSERVED_RUNS and q.fidelity == "linear":
-            self.seconds_per_run = 0.5 * (self.seconds_per_run + elapsed_s / runs)
+        """Follow the model's cost per run with what large linear sampling requests of
+        EvaluateReliability take here (the start-up measure may have met a busier or a
+        quieter machine). Not EvaluateDesigns: its designs may come from the cache of
+        answers or be skipped as infeasible, so its time is no cost per run."""
+        if q.sample_runs >= OBSERVED_RUNS and q.fidelity == "linear":
+            self.seconds_per_run = 0.5 * (self.seconds_per_run + elapsed_s / q.sample_runs)
 
     def _refused(self, what: str, message: str) -> None:
         self.get_logger().warning(f"{what} refused: {message}", throttle_duration_sec=2.0)
@@ -176,7 +176,6 @@ class ReliabilityNode(Node):
             self._log_if_long("evaluate_designs", query.reliability)
         try:
             records, elapsed_s = await self._compute(evaluate_designs, query, self.params)
-            self._observed(query.reliability, elapsed_s)
         except Exception as exc:
             self._refused("evaluate_designs", f"{type(exc).__name__}: {exc}")
             response.success = False

@@ -53,6 +53,11 @@ class ReliabilityQuery:
     fidelity: str
     uncertainty: str
 
+    @property
+    def sample_runs(self) -> int:
+        """Model runs of its samples (0 for FORM, which spends what it needs)."""
+        return len(self.designs) * (self.samples or 0)
+
 
 @dataclass(frozen=True)
 class DesignsQuery:
@@ -114,19 +119,31 @@ def check_designs(designs: Any, params: ManipulatorParameters, max_designs: int)
     return x
 
 
-def _samples(method: str, samples: int, defaults: ServiceDefaults, K: int) -> int | None:
+def _samples(method: str, samples: int, defaults: ServiceDefaults) -> int | None:
     """Samples per design of a sampling request (None for FORM, which spends what it needs)."""
     if method == "form":
         return None
     samples = samples or defaults.samples or DEFAULT_SAMPLES[method]
     if samples < 2:
         raise RequestError(f"samples must be >= 2 for {method}, got {samples}")
+    return samples
+
+
+def _runs_per_design(method: str, samples: int | None) -> int:
+    """Model runs one design of a request takes: its samples, plus FORM's typical spend
+    for FORM and for the design point of importance sampling."""
+    return (samples or 0) + (FORM_RUNS if method in ("form", "is") else 0)
+
+
+def _check_samples(samples: int | None, K: int, defaults: ServiceDefaults) -> None:
+    """The node's limits on samples per design and per request."""
+    if samples is None:
+        return
     if samples > defaults.max_samples:
         raise RequestError(f"samples = {samples} is more than this node allows ({defaults.max_samples} per design)")
     if samples * K > defaults.max_total_samples:
         raise RequestError(f"{K} designs x {samples} samples is more than this node allows "
                            f"({defaults.max_total_samples} in one request)")
-    return samples
 
 
 def _check_time(method: str, samples: int | None, K: int, fidelity: str, defaults: ServiceDefaults,
@@ -135,7 +152,7 @@ def _check_time(method: str, samples: int | None, K: int, fidelity: str, default
     linear model run, exceeds ``max_request_seconds`` (a service call cannot be cancelled)."""
     if not seconds_per_run:
         return
-    runs = K * ((samples or 0) + (FORM_RUNS if method in ("form", "is") else 0))
+    runs = K * _runs_per_design(method, samples)
     runs *= NONLINEAR_COST if fidelity == "nonlinear" else 1
     predicted = runs * seconds_per_run
     if predicted > defaults.max_request_seconds:
@@ -147,7 +164,7 @@ def _check_time(method: str, samples: int | None, K: int, fidelity: str, default
 
 def _check_nonlinear_work(method: str, samples: int | None, K: int, defaults: ServiceDefaults) -> None:
     """A nonlinear run costs about NONLINEAR_COST linear ones: bound the work, not the count."""
-    runs = (samples or 0) + (FORM_RUNS if method in ("form", "is") else 0)
+    runs = _runs_per_design(method, samples)
     if K * runs * NONLINEAR_COST > defaults.max_total_samples:
         about = "about " if method in ("form", "is") else ""
         raise RequestError(
@@ -161,17 +178,21 @@ def reliability_query(designs: Any, method: Any = "", samples: Any = 0, seed: An
                       fidelity: Any = "", uncertainty: Any = "", *,
                       defaults: ServiceDefaults | None = None,
                       params: ManipulatorParameters | None = None,
-                      seconds_per_run: float | None = None) -> ReliabilityQuery:
+                      seconds_per_run: float | None = None, bounded: bool = True) -> ReliabilityQuery:
     """Validate the fields of an EvaluateReliability request (or the reliability part of
-    an EvaluateDesigns request); ``designs`` is ``(3,)`` or ``(K, 3)``."""
+    an EvaluateDesigns request); ``designs`` is ``(3,)`` or ``(K, 3)``. ``bounded``: hold
+    the work against the node's limits (an EvaluateDesigns request that computes no
+    reliability does none of it)."""
     defaults = defaults or ServiceDefaults()
     x = check_designs(designs, params or ManipulatorParameters(), defaults.max_designs)
     given = dict(method=method, samples=samples, seed=seed, fidelity=fidelity, uncertainty=uncertainty)
     v = {o.name: o.resolve(given[o.name], getattr(defaults, o.name)) for o in RELIABILITY_REQUEST}
-    n = _samples(v["method"], int(samples), defaults, len(x))
-    if v["fidelity"] == "nonlinear":
-        _check_nonlinear_work(v["method"], n, len(x), defaults)
-    _check_time(v["method"], n, len(x), v["fidelity"], defaults, seconds_per_run)
+    n = _samples(v["method"], int(samples), defaults)
+    if bounded:
+        _check_samples(n, len(x), defaults)
+        if v["fidelity"] == "nonlinear":
+            _check_nonlinear_work(v["method"], n, len(x), defaults)
+        _check_time(v["method"], n, len(x), v["fidelity"], defaults, seconds_per_run)
     return ReliabilityQuery(x, v["method"], n, int(v["seed"]), v["fidelity"], v["uncertainty"])
 
 
@@ -189,7 +210,7 @@ def designs_query(designs: Any, compute_reliability: Any = False, method: Any = 
     skip = opts["skip_infeasible_reliability"].check(skip_infeasible_reliability)
     wanted = opts["quantities"].check(quantities)
     rq = reliability_query(designs, method, samples, seed, fidelity, uncertainty, defaults=defaults, params=params,
-                           seconds_per_run=seconds_per_run if compute else None)
+                           seconds_per_run=seconds_per_run, bounded=compute)
     n_s = opts["sigma_samples"].resolve(sigma_samples, defaults.sigma_samples)
     if not 2 <= n_s <= defaults.max_samples:
         raise RequestError(f"sigma_samples must be in 2..{defaults.max_samples}, got {n_s}")

@@ -250,6 +250,17 @@ def test_nonlinear_requests_are_bounded_by_their_work():
         cv.designs_query([DESIGN] * 201, True, "form", 0, 0, "nonlinear", "lumped")
 
 
+def test_a_designs_request_without_reliability_is_not_bounded_by_reliability_work():
+    # the optimiser sends method, samples and fidelity with every request, also when it
+    # asks for objectives only: no sample or work limit applies to work not done
+    q = cv.designs_query([DESIGN] * 201, False, "form", 0, 0, "nonlinear", "lumped", quantities=["mass"])
+    assert len(q.designs) == 201 and not q.compute_reliability
+    assert cv.designs_query([DESIGN] * 400, False, "mcs", 15000, 0, "linear", "lumped", quantities=["mass"],
+                            seconds_per_run=1.0).reliability.samples == 15000
+    with pytest.raises(cv.RequestError, match="samples is more than this node allows"):
+        cv.designs_query([DESIGN] * 400, True, "mcs", 15000, 0, "linear", "lumped")
+
+
 # ----------------------------------------------------------------------------- splitting
 def test_balanced_chunks():
     assert balanced_chunks(45, 2) == [(0, 23), (23, 45)]
