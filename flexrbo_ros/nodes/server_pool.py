@@ -74,6 +74,15 @@ class Liveness:
             self._back.append(server)
         return back
 
+    def grace(self, servers, now: float) -> None:
+        """A batch starts with ``servers``: the silence of each counts from now, unless a
+        probe to it is still unanswered (a server cut off between two short batches must
+        not look fresh again at every batch)."""
+        for server in servers:
+            sent = self._probes.get(server)
+            if sent is None or sent[1].done():
+                self.last_seen[server] = now
+
     def came_back(self) -> list[str]:
         """Events ``"<node> back"`` of the servers found back since the last call."""
         back, self._back = self._back, []
@@ -245,8 +254,7 @@ class _Batch:
         self.server_s: list[float] = []
         self.waiting_since: float | None = None
         self.reported = 0.0
-        for server in servers:
-            pool.liveness.seen(server, self.t0)
+        pool.liveness.grace(servers, self.t0)
         self.gather.events.extend(pool.liveness.came_back())
 
     def send(self, a: Assignment) -> None:

@@ -11,6 +11,7 @@ added to the machine's own network), and removes them all at the end."""
 from __future__ import annotations
 
 import json
+import re
 import os
 import shutil
 import subprocess
@@ -116,8 +117,11 @@ def test_three_hosts_one_cut_off_mid_run_completes_as_in_process(ros_env, tmp_pa
             for p in reversed(procs):
                 p.stop()
     print(f"three hosts, reliability_2's host cut off mid-run: the run finished {took:.1f} s later")
-    later = [line for line in opt.lines if "batch " in line and "reliability_2" not in line]
-    assert later, opt.output  # batches after the cut ran on the other host
+    # the pool counts reliability_2 lost, and every batch after that runs on the other host
+    lost = next((k for k, line in enumerate(opt.lines) if "reliability_2 lost" in line), None)
+    assert lost is not None, opt.output
+    later = [line for line in opt.lines[lost + 1:] if re.search(r"\]: batch \d+: ", line)]
+    assert later and all("(reliability_1 12)" in line for line in later), "\n".join(later)
     got = json.loads(call.output[call.output.index("{"):])
     same_run(got, in_process("II-d", POP, GENS))
     same_run(json.loads((out / "result.json").read_text()), got)
