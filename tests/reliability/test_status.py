@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from flexrbo_ros.reliability import FormStatus, SamplingStatus, form, importance_sampling, monte_carlo
-from flexrbo_ros.reliability.status import FORM_MESSAGES, SAMPLING_MESSAGES
+from flexrbo_ros.reliability.status import FORM_MESSAGES, SAMPLING_MESSAGES, SAMPLING_PHRASES
 
 
 def test_the_status_numbers_are_the_documented_ones():
@@ -94,7 +94,9 @@ def test_every_sampling_status_is_reached_with_its_own_message(status):
     r = _sampling_cases()[status]()
     assert r.status is status and isinstance(r.status, int)
     assert r.converged == (status == SamplingStatus.CONVERGED)
-    assert re.fullmatch(_template_pattern(SAMPLING_MESSAGES[status]), r.message), r.message
+    # the estimate is a phrase of its own: expanded, so that CONVERGED ("{estimate}") is checked too
+    template = SAMPLING_MESSAGES[status].replace("{estimate}", SAMPLING_PHRASES["estimate"])
+    assert re.fullmatch(_template_pattern(template), r.message), r.message
     assert json.loads(json.dumps(r.to_dict(history=False), allow_nan=True))["status"] == int(status)
     if status == SamplingStatus.NOT_INFORMATIVE:
         assert math.isnan(r.ci95[0])

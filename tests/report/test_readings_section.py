@@ -3,6 +3,8 @@ paper's values, the reading in effect named in every report."""
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from flexrbo_ros.cli.main import build_parser
@@ -43,7 +45,16 @@ def test_the_section_has_every_study_table_with_the_papers_values(report):
     assert f"{study.PAPER_MCS[0]:.4f}" in md and f"{study.OMEGA[0]:.2f}" in md
     for reading in TWO:
         assert "/".join((reading.drive, reading.correlation, reading.hub, reading.window)) in md
-    assert "Nearest well-posed reading" in md or "no reading of the study" in md
+    # the nearest named is the smallest overall distance of the summary's well-posed and
+    # consistent rows (read back from the table the section printed)
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in md.splitlines()
+            if line.startswith("| feedforward/")]
+    summary = [r for r in rows if len(r) == 10]
+    ok = {r[0]: float(r[9]) for r in summary if r[3] == "yes" and r[4] == "0"}
+    m = re.search(r"Nearest well-posed reading consistent with Table 4's optima: (.+?) \(overall distance ([\d.]+)\)", md)
+    assert ok and m, md
+    assert float(m.group(2)) == min(ok.values())
+    assert "/".join(m.group(1).replace(" hub", "").split(", ")) == min(ok, key=ok.get)
 
 
 def test_every_report_names_the_reading_in_effect_and_why(report):
