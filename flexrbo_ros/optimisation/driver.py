@@ -219,8 +219,9 @@ class OptimisationResult:
         spec = self.problem
         lines = [f"{spec.label}: {self.status}, {len(self.solutions)} solution(s), {self.evaluations} designs, "
                  f"{self.model_runs} model runs, {self.elapsed_s:.1f} s, hypervolume {self.hypervolume:.4f}"]
-        picked = self.solutions if len(self.solutions) <= show else self.solutions[:: max(1, len(self.solutions) // show)]
-        for s in picked:
+        n = len(self.solutions)
+        picked = range(n) if n <= show else np.unique(np.linspace(0, n - 1, show).round().astype(int))
+        for s in (self.solutions[k] for k in picked):
             d = s["design"]
             objs = ", ".join(f"{q}={s[q]:.5g}" for q in spec.objectives)
             extra = "" if "reliability" in spec.objectives else f", reliability={probability_text(s['reliability'])}"

@@ -54,3 +54,18 @@ def test_the_parameters_help_lists_every_field():
         for name in value:
             assert f"        {name} = " in doc
     assert "youngs_modulus = 70000000000.0  (E [Pa])" in doc
+
+
+@pytest.mark.parametrize("n", [3, 6, 7, 11, 45])
+def test_a_summary_shows_at_most_show_solutions_spread_over_the_front(n):
+    from dataclasses import replace
+
+    from flexrbo_ros.optimisation import OptimiserSettings, optimise
+
+    res = optimise("II-d", settings=OptimiserSettings(population=6, generations=1, seed=1))
+    d = res.solutions[0]["design"]
+    sols = [dict(res.solutions[0], design=[(k + 1) * 1e-6, d[1], d[2]]) for k in range(n)]  # k in its I_m1
+    lines = replace(res, solutions=sols).summary(show=6).splitlines()[1:]
+    assert len(lines) == min(n, 6)
+    shown = [round(float(line.split("x_d=[")[1].split()[0]) * 1e6) - 1 for line in lines]
+    assert shown[0] == 0 and shown[-1] == n - 1 and shown == sorted(set(shown))  # the ends, in order, no repeat
