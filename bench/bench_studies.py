@@ -60,7 +60,7 @@ def iid_run(generations: int):
         res = optimise(spec, evaluator=ev, settings=OptimiserSettings(generations=generations),
                        checkpoint=Path(tmp) / "checkpoint.pkl")
         wall = time.perf_counter() - t
-    return res, wall, res.model_runs - evaluation.DESIGN_CACHE.runs_saved, ev.timings
+    return res, wall, res.model_runs, ev.timings  # the cache is empty at the start: no hits within a run
 
 
 def part_iid(rounds: int, generations: int) -> bool:
