@@ -143,7 +143,6 @@ def warn_if_name_taken(node: Node, every_s: float = 5.0) -> None:
     node.create_timer(every_s, check)
 
 
-#: the environment of ROS 2 security (SROS2) that rcl reads at init and node creation
 def spin_node(make_node: Callable[[], Node], *, threads: int = 0, args: Sequence[str] | None = None,
               after: Callable[[Node, Any], int] | None = None) -> int:
     """``main`` of a node: init with the ROS arguments, spin, stop cleanly.

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import json
 import os
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
@@ -141,7 +140,6 @@ class Run:
         self.resume, self.plots, self.clear, self.keep_folders, self.protect = resume, plots, tuple(clear), keep_folders, protect
         self.notes: list[str] = []
         self._note = note
-        self._started = time.time()
         self._written: set[str] = set()
 
     def say(self, text: str) -> None:
@@ -151,9 +149,9 @@ class Run:
 
     @property
     def checkpoint_kept(self) -> bool:
-        """Whether this run wrote a checkpoint (the generations done can be resumed)."""
-        return (self.checkpoint is not None and self.checkpoint.exists()
-                and self.checkpoint.stat().st_mtime >= self._started - 1e-3)
+        """Whether the folder holds this run's checkpoint (written by it, or the one it
+        resumed): the generations done can be resumed."""
+        return self.checkpoint is not None and CHECKPOINT in self._written and self.checkpoint.exists()
 
     def _prepare(self) -> bool:
         """Make the folder and check what it holds; True when the run resumes a checkpoint."""

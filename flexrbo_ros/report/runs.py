@@ -48,11 +48,11 @@ def compute_run(out: Path, params, scale, note: Callable[[str], None], name: str
     afresh; the OptimisationResult returned."""
     from flexrbo_ros.optimisation.checkpoint import CheckpointError
     from flexrbo_ros.optimisation.problems import problem_spec
-    from flexrbo_ros.optimisation.run import Run, checkpoint_path
+    from flexrbo_ros.optimisation.run import Run, bound_folder, checkpoint_path
     from flexrbo_ros.optimisation.settings import EvaluationSettings, OptimiserSettings
 
     spec = problem_spec(name, bound)
-    folder = out / "runs" / name / (f"R{bound:g}" if spec.reliability_constraint else "")
+    folder = bound_folder(out / "runs" / name, bound) if spec.reliability_constraint else out / "runs" / name
     t = time.perf_counter()
     options = dict(params=params, evaluation=EvaluationSettings(),
                    settings=OptimiserSettings(population=scale.population, generations=scale.generations,
