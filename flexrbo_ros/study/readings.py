@@ -224,9 +224,16 @@ def checked_reliability(X: np.ndarray, params: ManipulatorParameters) -> tuple[n
     form = design_reliability(X, params, method="form")
     R = np.array([r.reliability for r in form])
     bad = ~np.array([r.converged for r in form], dtype=bool)
-    if bad.any():
-        R[bad] = [r.reliability for r in design_reliability(X[bad], params, method="lhs", samples=FALLBACK_SAMPLES)]
-    return R, bad
+    return _lhs_fallback(R, X, params, bad), bad
+
+
+def _lhs_fallback(R: np.ndarray, X: np.ndarray, params: ManipulatorParameters, bad: np.ndarray) -> np.ndarray:
+    """``R`` with the rows ``bad`` replaced by LHS (:data:`FALLBACK_SAMPLES`, seed 0)."""
+    if not bad.any():
+        return R
+    R = np.array(R, dtype=float)
+    R[bad] = [r.reliability for r in design_reliability(X[bad], params, method="lhs", samples=FALLBACK_SAMPLES)]
+    return R
 
 
 @dataclass
@@ -240,11 +247,7 @@ class CheckedEvaluator:
         out = self.inner(X)
         if "reliability" in out:
             bad = np.asarray(out["reliability_converged"]) == 0  # NaN (skipped) is not bad
-            if bad.any():
-                X = np.asarray(X, float)
-                res = design_reliability(X[bad], self.inner.params, method="lhs", samples=FALLBACK_SAMPLES)
-                out["reliability"] = out["reliability"].copy()
-                out["reliability"][bad] = [r.reliability for r in res]
+            out["reliability"] = _lhs_fallback(out["reliability"], np.asarray(X, float), self.inner.params, bad)
         return out
 
 
@@ -304,10 +307,13 @@ class PaperDesigns:
         return float(np.mean(np.abs(self.reliability - bound)[bound > 0]))
 
 
-def paper_designs(params: ManipulatorParameters) -> PaperDesigns:
-    """Power, mass, sigma_omega1 (n_s = 100), R_f (FORM) and h2 at Table 4's designs."""
+def paper_designs(params: ManipulatorParameters, reliability: np.ndarray | None = None) -> PaperDesigns:
+    """Power, mass, sigma_omega1 (n_s = 100), R_f (FORM) and h2 at Table 4's designs;
+    ``reliability``: their R_f when computed already (it depends on the reading's
+    :attr:`Reading.reliability_key` only)."""
     o = obj.evaluate(TABLE4_DESIGNS, params)
-    return PaperDesigns(o.actuator_power, o.mass, o.sigma_omega1, checked_reliability(TABLE4_DESIGNS, params)[0], o.h2)
+    R = checked_reliability(TABLE4_DESIGNS, params)[0] if reliability is None else reliability
+    return PaperDesigns(o.actuator_power, o.mass, o.sigma_omega1, R, o.h2)
 
 
 @dataclass(frozen=True)
@@ -427,18 +433,21 @@ def run_study(readings: Sequence[Reading] | None = None, *, base: ManipulatorPar
     accept = optimise_readings or (lambda reading, t2: t2.well_posed)
     say = progress or (lambda message: None)
     tables2: dict[tuple[str, str, str], Table2] = {}
+    reliability4: dict[tuple[str, str, str], np.ndarray] = {}  # R_f at Table 4's designs
     out = []
     for reading in readings:
         params = reading.params(base)
-        if reading.reliability_key not in tables2:
+        key = reading.reliability_key
+        if key not in tables2:
             say(f"Table 2: {reading.label}")
-            tables2[reading.reliability_key] = table2(params, samples=samples, seed=seed)
-        t2 = tables2[reading.reliability_key]
+            tables2[key] = table2(params, samples=samples, seed=seed)
+            reliability4[key] = checked_reliability(TABLE4_DESIGNS, params)[0]
+        t2 = tables2[key]
         t4 = None
         if accept(reading, t2):
             say(f"Table 4 ({population} x {generations}): {reading.label}")
             t4 = table4(params, population=population, generations=generations, seed=opt_seed)
-        out.append(ReadingResult(reading, t2, fig4(params), paper_designs(params), t4))
+        out.append(ReadingResult(reading, t2, fig4(params), paper_designs(params, reliability4[key]), t4))
     return Study(tuple(out), samples, seed, resolve_params(base).to_dict())
 
 
