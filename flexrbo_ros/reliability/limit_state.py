@@ -34,6 +34,7 @@ from flexrbo_ros.reliability.methods import DEFAULT_SAMPLES, METHODS, SAMPLING_M
 from flexrbo_ros.model.parameters import ManipulatorParameters, check_choice, validate_designs
 from flexrbo_ros.model.uncertainty import UNCERTAINTY_MODES, UncertaintyModel
 from flexrbo_ros.reliability.form import FORM_METHODS, FORM_OPTIONS, check_options, form_batch
+from flexrbo_ros.reliability.form_lanes import stencil_points
 from flexrbo_ros.reliability.result import FormResult, SamplingResult
 from flexrbo_ros.reliability.sampling import DEFAULT_MAX_COV, importance_sampling_batch, monte_carlo_batch
 from flexrbo_ros.reliability.status import SamplingStatus, sampling_message, sampling_phrase
@@ -304,17 +305,29 @@ def design_reliability(
     return _annotate(res, ls)
 
 
-def beta_tolerance(ls: ManipulatorLimitState, results: list[FormResult], step: float = 1e-3) -> np.ndarray:
+def beta_tolerance(ls: ManipulatorLimitState, results: list[FormResult], step: float = 1e-3, *,
+                   tol: float | None = None, stationarity_tol: float | None = None) -> np.ndarray:
     """FORM's own tolerance on ``beta`` of converged results for the designs of ``ls``,
     (K,) (NaN where not converged): its stopping tests (``|G(u*)| <= tol delta_u`` and
-    ``1 - |alpha.u*| / |u*| <= stationarity_tol``, :data:`FORM_DEFAULTS`) leave ``|u*|``
+    ``1 - |alpha.u*| / |u*| <= stationarity_tol``; default those of ``ls.form_options``,
+    the ones the results were computed with unless they were given others) leave ``|u*|``
     within ``|u*| stationarity_tol + tol delta_u / |grad G(u*)|`` of the distance of the
     linearised limit state from the origin (paper Eq. 27). The gradient is a central
     difference of relative step ``step`` (``2 dim`` model runs per design)."""
+    opts = ls.form_options
+    tol = opts["tol"] if tol is None else tol
+    stationarity_tol = opts["stationarity_tol"] if stationarity_tol is None else stationarity_tol
     ok = np.array([r.converged and r.design_point is not None for r in results])
     out = np.full(len(results), np.nan)
     if not ok.any():
         return out
+    k = np.flatnonzero(ok)
+    U = np.array([results[i].design_point for i in k])
+    h = step * np.maximum(1.0, np.abs(U))  # (n, dim)
+    g = ls(stencil_points(U, h).reshape(-1, ls.dim), np.repeat(k, 2 * ls.dim)).reshape(len(k), 2, ls.dim)
+    grad = (g[:, 0] - g[:, 1]) / (2 * h)
+    out[k] = np.linalg.norm(U, axis=1) * stationarity_tol + tol * ls.limit / np.linalg.norm(grad, axis=1)
+    return out
     k = np.flatnonzero(ok)
     U = np.array([results[i].design_point for i in k])
     h = step * np.maximum(1.0, np.abs(U))  # (n, dim)
