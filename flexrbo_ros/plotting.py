@@ -10,6 +10,7 @@ the words a plot shows when a problem has no feasible design.
 from __future__ import annotations
 
 import io
+import math
 from pathlib import Path
 
 import numpy as np
@@ -68,10 +69,14 @@ def peak_in_window(t: np.ndarray, u: np.ndarray, window: tuple[float, float]) ->
 
 
 def mark_delta(ax, t: np.ndarray, u_m: np.ndarray, window: tuple[float, float], *, scale: float = 1e3,
-               unit: str = "mm", label: str = r"measured $\delta$ = max $|u_{tip}|$") -> float:
-    """The measured ``delta`` of one history: a marker at its peak in ``window`` and a
-    dotted line at that level, labelled with the value; returns delta [m]."""
+               unit: str = "mm", label: str = r"measured $\delta$ = max $|u_{tip}|$", delta: float | None = None
+               ) -> float:
+    """The ``delta`` of one history: a marker at its peak in ``window`` and a dotted line
+    at that level, labelled with the value; ``delta`` [m]: the model's own (its peak
+    search, D8), which the sampled history only approaches; returns delta [m]."""
     tk, uk = peak_in_window(t, u_m, window)
+    if delta is not None:
+        uk = math.copysign(delta, uk)
     ax.axhline(scale * uk, color=DELTA_COLOUR, lw=0.8, ls=":")
     ax.plot([tk], [scale * uk], "o", ms=6, mfc="none", mec=DELTA_COLOUR, mew=1.5,
             label=f"{label} = {scale * abs(uk):.3g} {unit} (t = {tk:.2f} s)")

@@ -43,18 +43,20 @@ def _histories(x, params, u, fidelity, dt, uncertainty):
     import numpy as np
 
     from flexrbo_ros.model import manoeuvre as mv
-    from flexrbo_ros.model.dynamics import build_system, linear_response
+    from flexrbo_ros.model.dynamics import build_system, hub_torque, linear_response
     from flexrbo_ros.model.nonlinear_response import integrate
 
     system = build_system(x, params, u, uncertainty)
     t_end = mv.window(params.manoeuvre)[1]
     if fidelity == "nonlinear":
         r = integrate(system, dt=dt, t_end=t_end)
-        return system, r.t, {"phi": r.phi, "phi_dot": r.phid, "tau": r.tau, "u_tip": r.u}
+        return system, r.t, {"phi": r.phi, "phi_dot": r.phid, "tau": r.tau, "u_tip": r.u}, r
     t = np.linspace(0.0, t_end, int(np.ceil(t_end / dt)) + 1)
-    r = linear_response(system).evaluate(t, hub=True)
-    tau = mv.torque(params.manoeuvre, t, system.torque_scale)
-    return system, t, {"phi": r["phi"], "phi_dot": r["phid"], "tau": tau, "u_tip": r["u"]}
+    response = linear_response(system)
+    r = response.evaluate(t, hub=True)
+    # the applied torque, or for a prescribed hub the one its motion takes
+    tau = hub_torque(system, response, t)
+    return system, t, {"phi": r["phi"], "phi_dot": r["phid"], "tau": tau, "u_tip": r["u"]}, response
 
 
 def _csv(header, columns) -> str:
@@ -71,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from flexrbo_ros.model import manoeuvre as mv
+    from flexrbo_ros.model.dynamics import window_peak
     from flexrbo_ros.model.uncertainty import UncertaintyModel, standard_normal_samples
 
     if not (np.isfinite(args.dt) and 0 < args.dt <= 0.01):
@@ -87,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     if args.samples > 0:
         u = np.vstack([u, standard_normal_samples(args.samples, dim, args.seed)])
     X = np.repeat(x, len(u), axis=0)
-    system, t, h = _histories(X, params, u, args.fidelity, args.dt, args.uncertainty)
+    system, t, h, response = _histories(X, params, u, args.fidelity, args.dt, args.uncertainty)
     # mean-input history first, then the envelope (min, max) of u_tip over the samples
     uu = h["u_tip"]
     header = ["t", "phi", "phi_dot", "tau", "u_tip", "u_tip_min", "u_tip_max"]
@@ -97,8 +100,7 @@ def run(args: argparse.Namespace) -> int:
     write_atomic(files[0], _csv(header, cols))
     w, mag, hub = _write_frf(files[1], system, params, len(u))
     t0, t1 = mv.window(params.manoeuvre)
-    sel = (t >= t0) & (t <= t1)
-    delta = np.max(np.abs(uu[:, sel]), axis=1)
+    delta = window_peak(response, params)  # the delta R_f is about (D8), not the sampled history's maximum
     if not args.no_plots:
         files += _plots(args.out, t, uu, w, mag, hub, (t0, t1), params.limits.vibration, delta)
     else:  # no plots of an earlier run beside these results
@@ -157,7 +159,7 @@ def _plots(out, t, uu, w, mag, hub, window, delta_u, delta) -> list[str]:
                         f"{share:.0%} within the limit")
     ax.plot(t, uu[0] * 1e3, color="k", lw=1, label="mean inputs")
     mark_vibration_limit(ax, delta_u)
-    mark_delta(ax, t, uu[0], window, label="$\\delta$ at the mean inputs")
+    mark_delta(ax, t, uu[0], window, label="$\\delta$ at the mean inputs", delta=delta[0])
     ax.set(xlabel="time t [s]", ylabel="tip deflection $u_{tip}$ [mm]",
            title="Tip deflection during the manoeuvre against the limit (cf. paper Fig. 7a)")
     ax.grid(alpha=0.3)

@@ -86,7 +86,7 @@ def convergence(ctx: Context, x, um, nominal) -> list:
                  "of the amplitude, not to zero.")]
 
 
-def _plot_envelopes(ctx: Context, t, uu, u_nom, H100, H0, window, delta):
+def _plot_envelopes(ctx: Context, t, uu, u_nom, H100, H0, window, delta, delta_nom):
     delta_u = ctx.params.limits.vibration
     n = len(uu)
     plt = pyplot()
@@ -97,7 +97,7 @@ def _plot_envelopes(ctx: Context, t, uu, u_nom, H100, H0, window, delta):
                         f"{np.mean(delta <= delta_u):.0%} within the limit")
     axs[0].plot(t, 1e3 * u_nom, lw=0.8, color="k", label="nominal inputs")
     mark_vibration_limit(axs[0], delta_u)
-    mark_delta(axs[0], t, u_nom, window, label=r"$\delta$ at the nominal inputs")
+    mark_delta(axs[0], t, u_nom, window, label=r"$\delta$ at the nominal inputs", delta=delta_nom)
     axs[0].set_xlabel("time t [s]")
     axs[0].set_ylabel(r"tip deflection $u_{tip}$ [mm]")
     axs[0].set_title("(a) Tip deflection against the limit", fontsize=10)
@@ -118,7 +118,7 @@ def envelopes(ctx: Context, x, um, nominal) -> list:
     """Fig. 7 over the paper's n_s = 100 samples: a Latin hypercube of its own (the first
     100 points of Fig. 6's larger hypercube are not one)."""
     from flexrbo_ros.model import manoeuvre as mv
-    from flexrbo_ros.model.dynamics import build_system, linear_response
+    from flexrbo_ros.model.dynamics import build_system, linear_response, window_peak
     from flexrbo_ros.model.modal import frf
     from flexrbo_ros.model.uncertainty import standard_normal_samples
 
@@ -128,14 +128,14 @@ def envelopes(ctx: Context, x, um, nominal) -> list:
     sys100 = build_system(np.repeat(x, n_s, 0), p, standard_normal_samples(n_s, um.dim, seed=0), "field")
     H100 = np.abs(frf(sys100.matrices, OMEGA_GRID)["tip"])
     H0 = np.abs(frf(nominal.matrices, OMEGA_GRID)["tip"][0])
-    uu = linear_response(sys100).evaluate(t)["u"]
-    u_nom = linear_response(nominal).evaluate(t)["u"][0]
-    sel = (t >= window[0]) & (t <= window[1])
-    delta = np.abs(uu[:, sel]).max(axis=1)
+    r100, r_nom = linear_response(sys100), linear_response(nominal)
+    uu, u_nom = r100.evaluate(t)["u"], r_nom.evaluate(t)["u"][0]
+    delta = window_peak(r100, p)  # the delta R_f is about (D8), not the plotted grid's maximum
+    delta_nom = window_peak(r_nom, p)[0]
     return [Heading("Fig. 7: dynamic response with uncertainties (envelopes)"),
-            _plot_envelopes(ctx, t, uu, u_nom, H100, H0, window, delta),
+            _plot_envelopes(ctx, t, uu, u_nom, H100, H0, window, delta, delta_nom),
             Text(f"Over {n_s} samples delta ranges {1e3 * delta.min():.3f}..{1e3 * delta.max():.3f} mm (nominal "
-                 f"{1e3 * np.abs(u_nom[sel]).max():.3f} mm) against the limit delta_u = {1e3 * p.limits.vibration:g} mm: "
+                 f"{1e3 * delta_nom:.3f} mm) against the limit delta_u = {1e3 * p.limits.vibration:g} mm: "
                  "small input dispersions move the vibration amplitude noticeably, and the resonances spread, as the "
                  "paper observes.")]
 

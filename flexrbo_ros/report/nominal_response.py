@@ -91,10 +91,11 @@ def convergence(ctx: Context) -> list:
                  f"here against the paper's {paper.OMEGA[0]} and {paper.OMEGA[1]} rad/s.")]
 
 
-def _plot_manoeuvre(ctx: Context, t, tau, lin, nl, window, delta_u):
+def _plot_manoeuvre(ctx: Context, t, tau, lin, nl, window, delta_u, delta):
     plt = pyplot()
     fig, axs = plt.subplots(3, 1, figsize=(7, 7.6), sharex=True)
-    axs[0].plot(t, tau, label="feed-forward torque of the slew (D7)")
+    axs[0].plot(t, tau, label="torque of the prescribed slew (Eq. 9)" if ctx.params.manoeuvre.drive == "prescribed"
+                else "feed-forward torque of the slew (D7)")
     axs[0].set_ylabel(r"joint torque $\tau_1$ [N m]")
     axs[0].set_title("(b) Torque and hub angle of the manoeuvre", fontsize=10)
     axs[1].plot(t, lin["phi"][0], label="linear model (exact modal)")
@@ -104,7 +105,7 @@ def _plot_manoeuvre(ctx: Context, t, tau, lin, nl, window, delta_u):
     axs[2].plot(t, 1e3 * lin["u"][0], label="linear model (exact modal)")
     axs[2].plot(nl.t, 1e3 * nl.u[0], "--", label="nonlinear model (Eq. 9)")
     mark_vibration_limit(axs[2], delta_u)
-    d = mark_delta(axs[2], t, lin["u"][0], window)
+    d = mark_delta(axs[2], t, lin["u"][0], window, delta=delta)
     axs[2].set_ylabel(r"tip deflection $u_{tip}$ [mm]")
     axs[2].set_xlabel("time t [s]")
     axs[2].set_title("(c) Tip deflection against the limit: "
@@ -120,21 +121,20 @@ def _plot_manoeuvre(ctx: Context, t, tau, lin, nl, window, delta_u):
 
 def manoeuvre(ctx: Context, sysm) -> list:
     from flexrbo_ros.model import manoeuvre as mv
-    from flexrbo_ros.model import objectives as obj
-    from flexrbo_ros.model.dynamics import linear_response
+    from flexrbo_ros.model.dynamics import hub_torque, linear_response, window_peak
     from flexrbo_ros.model.nonlinear_response import integrate
 
     p = ctx.params
-    x = p.design.to_array()[None]
     window = mv.window(p.manoeuvre)
     t = np.linspace(0.0, window[1], 3001)
-    lin = linear_response(sysm).evaluate(t, hub=True)
-    tau = mv.torque(p.manoeuvre, t, sysm.torque_scale)[0]
+    response = linear_response(sysm)
+    lin = response.evaluate(t, hub=True)
+    tau = hub_torque(sysm, response, t)[0]  # applied, or what a prescribed hub's motion takes
     nl = integrate(sysm)
-    d_lin = obj.evaluate(x, p).residual_vibration[0]
+    d_lin = window_peak(response, p)[0]
     d_nl = nl.peak_abs_tip(*window)[0][0]
     return [Heading("(b, c) Torque, hub angle and tip deflection", 3),
-            _plot_manoeuvre(ctx, t, tau, lin, nl, window, p.limits.vibration),
+            _plot_manoeuvre(ctx, t, tau, lin, nl, window, p.limits.vibration, d_lin),
             Text(f"delta = max |u_tip| over [{window[0]:g}, {window[1]:g}] s (D8): {1e3 * d_lin:.4f} mm linear, "
                  f"{1e3 * d_nl:.4f} mm nonlinear (relative difference {abs(d_nl - d_lin) / d_lin:.1e}; the nonlinear "
                  f"terms scale with phi_dot^2/omega_1^2), against the limit delta_u = {1e3 * p.limits.vibration:g} mm: "

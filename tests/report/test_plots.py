@@ -11,6 +11,8 @@ import pytest
 
 import flexrbo_ros.plotting as plotting
 from flexrbo_ros.cli.main import main
+from flexrbo_ros.model.dynamics import tip_vibration
+from flexrbo_ros.model.parameters import ManipulatorParameters
 from flexrbo_ros.optimisation import output
 from flexrbo_ros.optimisation.driver import GenerationRecord, OptimisationResult, OptimiserSettings
 from flexrbo_ros.optimisation.evaluation import EvaluationSettings
@@ -54,8 +56,11 @@ def test_simulate_draws_the_limit_and_the_measured_delta(figures, tmp_path, caps
     limit = [line for line in ax.get_lines() if np.allclose(np.abs(line.get_ydata()), 1.0)]  # +-1 mm
     assert len(limit) == 2 and "limit" in limit[0].get_label()
     (marker,) = _labelled(ax, "at the mean inputs =")
-    assert abs(marker.get_ydata()[0]) == pytest.approx(1e3 * np.abs(u).max())  # the CSV's delta [mm]
-    assert f"{1e3 * np.abs(u).max():.3g} mm" in marker.get_label()
+    # the model's delta at the mean inputs (D8), which the sampled history cannot exceed
+    delta = 1e3 * tip_vibration(np.array([2e-5, 0.002, 0.029]), ManipulatorParameters())[0]
+    assert abs(marker.get_ydata()[0]) == pytest.approx(delta, rel=1e-9)
+    assert 1e3 * np.abs(u).max() <= delta * (1 + 1e-12)
+    assert f"{delta:.3g} mm" in marker.get_label()
 
 
 def _result(name, bound, solutions, best=()):
