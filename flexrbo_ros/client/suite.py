@@ -246,25 +246,39 @@ class SuiteClient:
         """Send an Optimise goal (its fields by name); returns ``(status, result)`` or raises
         :class:`Refused` when the optimiser rejects it (it runs one goal at a time).
         ``timeout`` 0: no limit; ``on_feedback(feedback)`` after every generation."""
+        from flexrbo_interfaces.action import Optimise
+
+        name = self.name(OPTIMISER, OPTIMISE)
+        client = self.action_client(timeout if timeout > 0 else 60.0)
+        try:
+            handle = self._send(client, fill(Optimise.Goal(), checked(goal)), on_feedback, cancel_after_generation)
+            if on_accepted is not None:
+                on_accepted(handle)
+            rf = handle.get_result_async()
+            self._wait_while_present(
+                rf, client.server_is_ready, timeout if timeout > 0 else None, handle.cancel_goal_async,
+                f"the action server {name} is gone (the optimiser stopped before answering); a checkpoint, if one "
+                f"was written, is in the goal's output folder", f"no result within {timeout:g} s (goal cancelled)")
+            out = rf.result()
+            return out.status, out.result
+        finally:
+            client.destroy()
+
+    def action_client(self, timeout: float, name: str | None = None):
+        """An ActionClient of the Optimise action ``name`` (default the optimiser's in this
+        client's namespace), ready for a goal: its server found within ``timeout`` [s] (else
+        :class:`NoAnswer`) and ACTION_SETTLE_S spun."""
         from rclpy.action import ActionClient
 
         from flexrbo_interfaces.action import Optimise
 
-        name = self.name(OPTIMISER, OPTIMISE)
+        name = name or self.name(OPTIMISER, OPTIMISE)
         client = ActionClient(self.node, Optimise, name)
-        if not self.spin_until(client.server_is_ready, timeout if timeout > 0 else 60.0):
+        if not self.spin_until(client.server_is_ready, timeout):
+            client.destroy()
             raise NoAnswer(f"action server {name} not available (is 'flexrbo up' running in this ROS domain?)")
         self.spin_until(lambda: False, ACTION_SETTLE_S)
-        handle = self._send(client, fill(Optimise.Goal(), checked(goal)), on_feedback, cancel_after_generation)
-        if on_accepted is not None:
-            on_accepted(handle)
-        rf = handle.get_result_async()
-        self._wait_while_present(
-            rf, client.server_is_ready, timeout if timeout > 0 else None, handle.cancel_goal_async,
-            f"the action server {name} is gone (the optimiser stopped before answering); a checkpoint, if one was "
-            f"written, is in the goal's output folder", f"no result within {timeout:g} s (goal cancelled)")
-        out = rf.result()
-        return out.status, out.result
+        return client
 
     def _send(self, client, goal, on_feedback, cancel_after_generation: int):
         state: dict[str, Any] = {"cancelled": False, "handle": None}

@@ -20,7 +20,6 @@ import pytest
 from _nodeutil import RosClient, design_msg, nodes  # noqa: F401  (nodes is a fixture)
 from test_optimiser_nodes import ACTION
 
-from flexrbo_ros.client.suite import ACTION_SETTLE_S
 from flexrbo_ros.model.parameters import ManipulatorParameters
 from flexrbo_ros.reliability.limit_state import design_reliability
 
@@ -125,13 +124,7 @@ def _wait_all(c: RosClient, futures, timeout: float) -> list:
 
 def _send_goals(c: RosClient, goals) -> list:
     """Each goal in turn (one at a time is the optimiser's rule): its final result."""
-    from rclpy.action import ActionClient
-
-    from flexrbo_interfaces.action import Optimise
-
-    client = ActionClient(c.node, Optimise, ACTION)
-    assert c.spin_until(client.server_is_ready, 30)
-    c.spin_until(lambda: False, ACTION_SETTLE_S)  # the server must find this client's reader too
+    client = c.suite.action_client(30, ACTION)
     results = []
     for goal in goals:
         fut = client.send_goal_async(goal)

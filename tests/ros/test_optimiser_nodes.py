@@ -13,7 +13,6 @@ import time
 
 from _nodeutil import RosClient, cli_argv, node_argv, nodes  # noqa: F401  (nodes is a fixture)
 
-from flexrbo_ros.client.suite import ACTION_SETTLE_S
 from flexrbo_ros.optimisation.driver import OptimiserSettings, optimise
 from flexrbo_ros.optimisation.evaluation import EvaluationSettings, InProcessEvaluator
 from flexrbo_ros.optimisation.output import result_json
@@ -50,15 +49,9 @@ class _Run:
     """An action goal sent from the test process, with its feedback."""
 
     def __init__(self, c: RosClient, goal, accepted: bool = True):
-        from rclpy.action import ActionClient
-
-        from flexrbo_interfaces.action import Optimise
-
         self.c = c
         self.feedback = []
-        self.client = ActionClient(c.node, Optimise, ACTION)
-        assert c.spin_until(self.client.server_is_ready, 30)
-        c.spin_until(lambda: False, ACTION_SETTLE_S)  # see ACTION_SETTLE_S: the server must find our reader too
+        self.client = c.suite.action_client(30, ACTION)
         fut = self.client.send_goal_async(goal, feedback_callback=lambda m: self.feedback.append(m.feedback))
         assert c.spin_until(fut.done, 30)
         self.handle = fut.result()
