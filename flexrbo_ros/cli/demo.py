@@ -28,9 +28,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="folder of the results and plots (default results/demo/II-d)")
     parser.add_argument("--problem", default="II-d", help="Table 3 problem (default II-d)")
     parser.add_argument("--workers", type=int, default=2, help="reliability workers (default 2)")
-    parser.add_argument("--population", type=int, default=45, help="population (default 45, the paper's)")
-    parser.add_argument("--generations", type=int, default=100, help="generations (default 100, the paper's)")
-    parser.add_argument("--seed", type=int, default=1, help="seed of the optimiser (default 1)")
+    from flexrbo_ros.cli.options import add_options
+    from flexrbo_ros.optimisation.settings import OPTIMISER_OPTIONS as O
+
+    add_options(parser, [O["population"], O["generations"], O["seed"]])
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS domain (default: ROS_DOMAIN_ID, else a free one in 2..101)")
     parser.add_argument("--verbose", action="store_true", help="echo the nodes' output")

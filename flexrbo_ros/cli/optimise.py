@@ -39,7 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                     "(paper: 0 0.33 0.66 1)")
     add_option(parser, O["population"])
     add_option(parser, O["generations"], default=None,
-               help=O["generations"].describe(default=False) + " (default 100; with --resume: the checkpoint's)")
+               help=O["generations"].describe(default=False) + f" (default {O['generations'].default}; with --resume: "
+               "the checkpoint's)")
     add_option(parser, O["seed"])
     add_option(parser, E["method"], help=E["method"].describe() + "; FORM costs about 27 model runs per design, "
                "the sampling methods --samples runs per design")
@@ -130,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
         raise CLIError("--resume needs --out DIR (the checkpoint lives there)")
     spec = problem_spec(args.problem)
     options = dict(params=model_parameters(args), resume_generations=args.generations is None,
-                   settings=OptimiserSettings(population=args.population, generations=args.generations or 100,
+                   settings=OptimiserSettings(population=args.population, generations=args.generations or OptimiserSettings().generations,
                                               seed=args.seed, crossover_prob=args.crossover_prob),
                    evaluation=EvaluationSettings(method=args.method, samples=args.samples, seed=args.reliability_seed,
                                                  uncertainty=args.uncertainty, fidelity=args.fidelity))

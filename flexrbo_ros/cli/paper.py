@@ -17,9 +17,9 @@ import argparse
 import sys
 
 from flexrbo_ros.cli.common import CLIError, add_model_arguments, model_parameters
-from flexrbo_ros.cli.options import integer
+from flexrbo_ros.cli.options import add_option, integer
 from flexrbo_ros.optimisation.settings import MAX_SAMPLES
-from flexrbo_ros.options import SEED_MAX
+from flexrbo_ros.optimisation.settings import OPTIMISER_OPTIONS as O
 from flexrbo_ros.report.build import DEFAULT_SECTIONS, SECTIONS
 from flexrbo_ros.report.document import PAPER_SCALE, QUICK_SCALE
 
@@ -30,14 +30,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true",
                         help=f"reduced scale: population {quick['population']}, {quick['generations']} generations, "
                         f"{quick['mcs_samples']} MCS samples, coarser grids")
-    parser.add_argument("--population", type=integer(4, 100_000), default=None,
-                        help=f"optimiser population (default {full['population']}; quick {quick['population']})")
-    parser.add_argument("--generations", type=integer(1, 1_000_000), default=None,
-                        help=f"optimiser generations (default {full['generations']}; quick {quick['generations']})")
+    add_option(parser, O["population"], default=None,
+               help=f"optimiser population (default {full['population']}; quick {quick['population']})")
+    add_option(parser, O["generations"], default=None,
+               help=f"optimiser generations (default {full['generations']}; quick {quick['generations']})")
     parser.add_argument("--mcs-samples", type=integer(2, MAX_SAMPLES), default=None,
                         help=f"Latin-hypercube samples per design for Table 2 (default {full['mcs_samples']} as the "
                         f"paper; quick {quick['mcs_samples']})")
-    parser.add_argument("--seed", type=integer(0, SEED_MAX), default=1, help="optimiser seed (default 1)")
+    add_option(parser, O["seed"], help="optimiser seed")
     parser.add_argument("--sections", default=",".join(DEFAULT_SECTIONS),
                         help=f"comma-separated subset of {','.join(SECTIONS)} (default {','.join(DEFAULT_SECTIONS)})")
     parser.add_argument("--readings", action="store_true",

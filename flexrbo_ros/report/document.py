@@ -9,6 +9,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Union
 
+from flexrbo_ros.optimisation.settings import OptimiserSettings
+
+from .paper_values import TABLE2_SAMPLES
+
+_OPTIMISER = OptimiserSettings()
+
 
 @dataclass(frozen=True)
 class Heading:
@@ -87,8 +93,10 @@ class Scale:
         return "quick (reduced)" if self.quick else "paper"
 
 
-#: the paper's scale: population 45, 100 generations (Sect. 4.4), Table 2's 15,000 samples
-PAPER_SCALE = {"population": 45, "generations": 100, "mcs_samples": 15000}
+#: the paper's scale: the optimiser's defaults (population 45, 100 generations, Sect. 4.4)
+#: and Table 2's samples
+PAPER_SCALE = {"population": _OPTIMISER.population, "generations": _OPTIMISER.generations,
+               "mcs_samples": TABLE2_SAMPLES}
 #: minutes instead of a quarter of an hour
 QUICK_SCALE = {"population": 20, "generations": 20, "mcs_samples": 3000}
 

@@ -64,6 +64,8 @@ COMMANDS = [
     (("reliability",), EVALUATION_OPTIONS.only("method", "samples", "seed", "fidelity", "uncertainty"), False),
     (("optimise",), OPTIMISER_OPTIONS.only("population", "seed", "crossover_prob"), False),
     (("optimise",), EVALUATION_OPTIONS.only("method", "samples", "uncertainty", "fidelity"), False),
+    (("demo",), OPTIMISER_OPTIONS.only("population", "generations", "seed"), False),
+    (("paper",), OPTIMISER_OPTIONS.only("seed"), False),
 ]
 
 
